@@ -7,12 +7,14 @@ import typer
 from labbot_core.errors import LabBotError
 from labconsole.cli import (
     check_cmd,
+    client_cmd,
     config_cmd,
     drive_cmd,
     laser_cmd,
     plan_cmd,
     record_cmd,
     sequence_cmd,
+    serve_cmd,
     soak_cmd,
     vision_cmd,
 )
@@ -37,6 +39,8 @@ check_cmd.register(app)
 record_cmd.register(app)
 sequence_cmd.register(app)
 soak_cmd.register(app)
+serve_cmd.register(app)
+client_cmd.register(app)
 
 
 def main(argv: list[str] | None = None) -> int:
