@@ -9,6 +9,7 @@ from labconsole.cli import (
     check_cmd,
     client_cmd,
     config_cmd,
+    console_cmd,
     drive_cmd,
     laser_cmd,
     plan_cmd,
@@ -41,6 +42,7 @@ sequence_cmd.register(app)
 soak_cmd.register(app)
 serve_cmd.register(app)
 client_cmd.register(app)
+console_cmd.register(app)
 
 
 def main(argv: list[str] | None = None) -> int:
