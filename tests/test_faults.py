@@ -188,6 +188,12 @@ def test_an_obstacle_that_never_clears_holds_the_platform_until_aborted(bot: Bot
     bot.until(lambda: r.platform.motion.state is MoveState.WAITING_FOR_CLEARANCE, 10.0)
     bot.clock.run_for(2.0)
     assert not bot.moving()
+    # occupied on every scan of both scanners: the rear one seeing nothing clears nothing
+    seen = []
+    for _ in range(60):
+        bot.clock.run_for(0.05)
+        seen.append(r.platform.motion.field_occupied)
+    assert all(seen), f"the field read clear on {seen.count(False)} of {len(seen)} looks"
     person = r.faults._people[0]
     stop = r.platform.sim.truth.pose()
     assert math.hypot(stop.x - person.waypoints[0][0], stop.y - person.waypoints[0][1]) > 0.5
@@ -202,6 +208,35 @@ def test_an_obstacle_that_never_clears_holds_the_platform_until_aborted(bot: Bot
     assert job.state is JobState.ABORTED
     assert not bot.moving()
     assert bot.ends()[-1] == ("PickCedexCedex", "failed")
+
+
+def test_a_person_seen_by_one_scanner_keeps_the_field_occupied(bot: Bot) -> None:
+    """Only the front scanner sees the person: the rear one's empty scans clear nothing."""
+    from tests.test_console_support import point_along
+
+    r = bot.robot
+    pose = r.status()["pose"]
+    st = r.map.station("cedex")
+    path = r.platform.planner.plan((pose["x"], pose["y"]), (st.x, st.y)).points
+    x, y = point_along([tuple(p) for p in path], 1.6)
+    r.faults.inject("obstacle", x=x, y=y)
+    job = bot.call("PickCedexCedex")
+    bot.until(lambda: r.platform.motion.state is MoveState.WAITING_FOR_CLEARANCE, 60.0)
+    # the field as it stands after each scan of each scanner (listeners run in order,
+    # so these run after the controller's check of the same scan)
+    seen: list[tuple[str, bool]] = []
+    for laser in r.platform.lasers:
+        laser.add_listener(lambda scan: seen.append((scan.scanner,
+                                                     r.platform.motion.field_occupied)))
+    bot.clock.run_for(3.0)
+    assert len({name for name, _ in seen}) == 2, seen
+    clear = [name for name, occupied in seen if not occupied]
+    assert not clear, f"the field read clear after {len(clear)} of {len(seen)} scans {clear[:3]}"
+    with pytest.raises(LabBotError, match="occupied"):
+        r.acknowledge()
+    r.abort()
+    bot.finish(job, timeout=30.0)
+    assert job.state is JobState.ABORTED
 
 
 def test_a_platform_pushed_off_its_pose_is_lost_and_refuses_to_drive(bot: Bot) -> None:

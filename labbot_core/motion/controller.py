@@ -150,6 +150,9 @@ class MotionController:
         #: the latest intrusion: (clock time, world x, y) of the nearest unmapped point
         self.last_intrusion: tuple[float, float, float] | None = None
         self.field_occupied = False
+        #: the scanners whose latest scan shows an intrusion: the field is occupied
+        #: while any of them does (the other scanner seeing nothing clears nothing)
+        self._occupied_by: set[str] = set()
         #: per scanner: its bearings array and their cosines and sines
         self._trig: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         #: the threshold as numpy compares it with the grid (in the grid's precision)
@@ -405,6 +408,7 @@ class MotionController:
         """
         if self.state is MoveState.IDLE:
             self.field_occupied = False
+            self._occupied_by.clear()
             return
         sc_mount = self._mount_of(scan.scanner)
         trig = self._trig.get(scan.scanner)
@@ -423,8 +427,10 @@ class MotionController:
         if found < 0:         # no echo at all: nothing to say
             return
         if found < 2:         # a single beam is noise, an object shows on two
-            self._set_occupied(False, None)
+            self._occupied_by.discard(scan.scanner)
+            self._set_occupied(bool(self._occupied_by), None)
             return
+        self._occupied_by.add(scan.scanner)
         self._set_occupied(True, (wx, wy))
 
     def _mount_of(self, name: str) -> Pose2D:
