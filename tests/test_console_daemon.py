@@ -70,3 +70,5 @@ def test_the_console_on_a_daemon_runs_a_function(tmp_path):
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+        if proc.stdout is not None:
+            proc.stdout.close()
