@@ -362,6 +362,10 @@ class Robot:
         if self._current is not None:
             raise RobotBusy(f"busy with {self._current.kind} {self._current.name} "
                             f"(job {self._current.id})")
+        if getattr(self.platform, "asleep", False):
+            raise FunctionRefused(name, f"{kind} {name}: the platform is asleep on the charger "
+                                  "(power save); it wakes up before the next request "
+                                  "(idle_until) and cannot run anything meanwhile")
         if kind == "sequence":
             steps = load_sequence(self.scripts)
             self.inventory.check_sequence([s.name for s in steps if s.kind == "function"])

@@ -26,6 +26,14 @@ Stale-data check: no fresh sample for ``stale_periods`` periods (silence,
 a frozen counter, or only bad frames) publishes ``gyro_stale`` with the
 cause; the next fresh sample publishes ``gyro_fresh``. The check is one timer
 that re-arms itself once per stale interval, not per frame.
+
+Power save (:meth:`CanGyro.sleep`, :meth:`CanGyro.wake`): the rate frame is
+the gyro's TPDO 1 in the CiA 301 predefined connection set, so its node ID is
+``can_id - 0x180`` (0x10 for 0x190) and it obeys NMT on COB-ID 0x000: sleep
+sends NMT stop ``[0x02, node]`` and disarms the stale-data check (a sleeping
+gyro is silent on purpose); wake sends NMT start ``[0x01, node]`` and starts
+again as :meth:`CanGyro.start` does (the future ends at the first valid
+sample, the check re-armed from then).
 """
 
 from __future__ import annotations
@@ -39,6 +47,7 @@ from labbot_core.config import Config
 from labbot_core.errors import LabBotError
 from labbot_core.events import EventBus
 from labbot_core.hw.cantransport.base import CanTransport
+from labbot_core.hw.cia402.frames import COB_NMT, NMT_START, NMT_STOP, nmt
 from labbot_core.hw.gyro import Gyro, GyroReading
 from labbot_core.timing import Clock, Future, TimerHandle
 
@@ -112,6 +121,10 @@ class CanGyro(Gyro):
         self._unsubscribe: Callable[[], None] | None = None
         self._started: Future[None] | None = None
         self._start_timer: TimerHandle | None = None
+        #: NMT node ID (the rate frame is its TPDO 1); None: the gyro cannot be stopped
+        self.node_id: int | None = can_id - 0x180 if 0x181 <= can_id <= 0x1FF else None
+        #: True between :meth:`sleep` and :meth:`wake`: frames are not expected
+        self.asleep = False
 
     @classmethod
     def from_config(cls, clock: Clock, transport: CanTransport, config: Config,
@@ -147,8 +160,37 @@ class CanGyro(Gyro):
                 timer.cancel()
         self._timer = self._start_timer = None
 
+    def sleep(self) -> None:
+        """Power save: NMT stop to the gyro, the stale-data check disarmed.
+
+        Raises :class:`GyroError` if the frame id is no TPDO 1 (no node ID to stop).
+        """
+        if self.node_id is None:
+            raise GyroError(f"{self.name}: CAN id 0x{self.can_id:03X} is not a TPDO 1 "
+                            "(0x181 to 0x1FF): no NMT node ID to stop the gyro")
+        self.asleep = True
+        for timer in (self._timer, self._start_timer):
+            if timer is not None:
+                timer.cancel()
+        self._timer = self._start_timer = None
+        if self._started is not None and not self._started.done():
+            self._started.set_exception(GyroError(f"{self.name}: put to sleep while starting"))
+        self._started = None
+        self.transport.send(COB_NMT, nmt(NMT_STOP, self.node_id))
+
+    def wake(self) -> Future[None]:
+        """NMT start to the gyro; the future ends at its first valid sample (as :meth:`start`)."""
+        self.asleep = False
+        self._last_counter = None   # no counter gap is counted across the sleep
+        if self.node_id is not None:
+            self.transport.send(COB_NMT, nmt(NMT_START, self.node_id))
+        return self.start()
+
     # -- frames ---------------------------------------------------------------
     def _on_frame(self, _can_id: int, data: bytes, t: float) -> None:
+        if self.asleep:
+            self.counters["frames_while_asleep"] += 1
+            return
         if len(data) != 8:
             self._drop("bad_length")
             return

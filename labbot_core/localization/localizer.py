@@ -14,7 +14,14 @@ history of estimates, for a camera frame: the "past" estimate), and a status:
   e.g. the robot was carried away) or the position uncertainty exploded. A
   lost filter stops fusing reflectors and stays LOST until
   :meth:`Localizer.relocalize` finds the pose again: never a silently wrong
-  pose. Motion stops on anything but OK.
+  pose. Motion stops on anything but OK;
+* ``SLEEPING``: paused while the platform sleeps on its charger
+  (:meth:`Localizer.pause`): no timers, no measurements, the estimate kept
+  as it was (the platform stands on the charger: it has not moved) and not
+  extrapolated. :meth:`Localizer.resume` starts again from that estimate
+  with the filter's time base and the history reset to the wake-up, so the
+  gap is not integrated as motion; only the gyro bias, which drifts while
+  nobody looks, gets the gap's process noise.
 """
 
 from __future__ import annotations
@@ -39,7 +46,7 @@ from labbot_core.hw.laser import LaserScanner, Scan
 from labbot_core.localization import kernels
 from labbot_core.localization.detect import detect_array
 from labbot_core.localization.detect import warm_up as warm_up_detection
-from labbot_core.localization.ekf import ReflectorEKF, Rows
+from labbot_core.localization.ekf import BG, ReflectorEKF, Rows
 from labbot_core.localization.relocalize import match_constellation
 from labbot_core.localization.settings import EkfParams
 from labbot_core.planning.labmap import LabMap
@@ -57,6 +64,7 @@ class LocalizationStatus(enum.Enum):
     OK = "ok"
     DEGRADED = "degraded"
     LOST = "lost"
+    SLEEPING = "sleeping"
 
 
 @dataclass(frozen=True)
@@ -172,6 +180,11 @@ class Localizer:
         self.nis_sum = 0.0
         self.nis_dof = 0
         self.in_use: list[str] = []  # names of reflectors matched in the latest scans
+        #: paused (the platform sleeps): measurements are dropped, nothing runs
+        self.paused = False
+        self._before_sleep: tuple[LocalizationStatus, str] | None = None
+        #: clock time of the latest resume (None before the first)
+        self.resumed_at: float | None = None
 
     # -- wiring -------------------------------------------------------------
     def start(self) -> None:
@@ -186,14 +199,67 @@ class Localizer:
         for h in (self._timer, self._pose_timer, self._fuse_timer):
             if h is not None:
                 h.cancel()
+        self._timer = self._pose_timer = self._fuse_timer = None
+
+    def pause(self) -> None:
+        """The platform goes to sleep: fuse what is in, cancel the timers, keep the estimate.
+
+        The sensors must be stopped first (their last measurements are fused
+        now); anything that still arrives is dropped until :meth:`resume`.
+        """
+        if self.paused:
+            return
+        self.process(math.inf)
+        self.stop()
+        self.paused = True
+        self._before_sleep = (self.status, self.status_reason)
+        self._set_status(LocalizationStatus.SLEEPING,
+                         "the platform sleeps on the charger; estimate kept")
+
+    def resume(self) -> None:
+        """The platform woke up: start again from the kept estimate, the gap not integrated.
+
+        The filter's time base and the history restart at the fusion time now
+        (``now - lag``); velocities and the pose stay as they were, the gyro
+        bias gets its random walk over the gap; the status is the one before
+        the sleep until the first check.
+        """
+        if not self.paused:
+            return
+        f = self.ekf
+        start = self.clock.now() - self.settings.lag
+        gap = start - f.t
+        if gap > 0:
+            walk = self.params.gyro_bias_walk
+            f.P[BG, BG] += walk * walk * gap
+            f.t = start
+        self._queue.clear()
+        self._history = _History(self._history.size)
+        self._history.add(f.t, f)
+        self._recent.clear()
+        self._last_match.clear()
+        self._too_few_since = None
+        self.paused = False
+        self.resumed_at = self.clock.now()
+        status, reason = self._before_sleep or (LocalizationStatus.OK, "")
+        self._before_sleep = None
+        self._set_status(status, f"awake, from the estimate kept while asleep ({reason})"
+                         if reason else "awake, from the estimate kept while asleep")
+        self.start()
 
     def on_wheels(self, w: WheelSpeeds) -> None:
+        if self.paused:
+            return
         self._push(w.t - self.settings.odometry_delay, "odometry", w)
 
     def on_gyro(self, g: GyroReading) -> None:
+        if self.paused:
+            return
         self._push(g.t, "gyro", g)
 
     def on_scan(self, scan: Scan) -> None:
+        if self.paused:
+            return
         self.latest_scans[scan.scanner] = scan
         dets = detect_array(scan, self.params.reflector_diameter, self.params.range_sigma,
                             self.params.bearing_floor)
@@ -280,7 +346,7 @@ class Localizer:
         now = self.clock.now() if t is None else t
         f = self.ekf
         if now >= f.t:
-            dt = now - f.t
+            dt = 0.0 if self.paused else now - f.t  # asleep: standing where it was
             vx, vy, vw = f.velocity
             pose = Pose2D(f.x[5] + vx * dt, f.x[6] + vy * dt, wrap_angle(f.x[7] + vw * dt))
             cov = f.pose_cov
@@ -305,7 +371,7 @@ class Localizer:
         f = self.ekf
         if now < f.t:
             return self.estimate(now).pose
-        dt = now - f.t
+        dt = 0.0 if self.paused else now - f.t
         x = f.x
         return Pose2D(x[5] + float(x[2]) * dt, x[6] + float(x[3]) * dt,
                       wrap_angle(x[7] + float(x[4]) * dt))
@@ -326,7 +392,7 @@ class Localizer:
     def _check_status(self) -> None:
         now = self.clock.now()
         s = self.settings
-        if self.status is LocalizationStatus.LOST:
+        if self.status is LocalizationStatus.LOST or self.paused:
             return
         sigma = math.sqrt(max(self.ekf.P[5, 5], self.ekf.P[6, 6]))
         if sigma > s.lost_sigma:

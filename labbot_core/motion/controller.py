@@ -14,6 +14,9 @@ while (the paper's behaviour, notifying the operator only when the stop
 lasts long). Other stops, each with its own event and reason: localization
 not OK (waits while DEGRADED, fails when LOST), the drive lost or faulted,
 a command refused, an abort.
+
+While the platform sleeps on its charger (:meth:`MotionController.enter_sleep`,
+only from IDLE) every move is refused with :class:`PlatformAsleep`.
 """
 
 from __future__ import annotations
@@ -50,7 +53,8 @@ from labbot_core.planning.labmap import LabMap
 from labbot_core.planning.planner import Planner
 from labbot_core.timing import Clock, Future, TimerHandle
 
-__all__ = ["MotionController", "MotionError", "MoveResult", "MoveState", "ResumeRefused"]
+__all__ = ["MotionController", "MotionError", "MoveResult", "MoveState", "PlatformAsleep",
+           "ResumeRefused", "SleepRefused"]
 
 
 class MoveState(enum.Enum):
@@ -69,6 +73,14 @@ class MotionError(LabBotError):
     def __init__(self, result: MoveResult) -> None:
         self.result = result
         super().__init__(f"{result.kind} {result.target}: {result.outcome}: {result.reason}")
+
+
+class PlatformAsleep(LabBotError):
+    """A move requested while the platform sleeps on its charger (power save)."""
+
+
+class SleepRefused(LabBotError):
+    """A sleep requested while the platform is not idle (a move runs or waits)."""
 
 
 class ResumeRefused(LabBotError):
@@ -147,6 +159,8 @@ class MotionController:
         self._t_start = 0.0
         self._stops = 0
         self._dock_heading: float | None = None
+        #: True while the platform sleeps (power save): every move is refused
+        self.asleep = False
         #: the latest intrusion: (clock time, world x, y) of the nearest unmapped point
         self.last_intrusion: tuple[float, float, float] | None = None
         self.field_occupied = False
@@ -164,8 +178,24 @@ class MotionController:
     def busy(self) -> bool:
         return self._done is not None and not self._done.done()
 
+    def enter_sleep(self) -> None:
+        """The platform goes to sleep: refused with :class:`SleepRefused` unless idle."""
+        if self.busy or self.state is not MoveState.IDLE:
+            what = f"{self._kind} {self._target}".strip() or "a move"
+            raise SleepRefused(f"the platform cannot sleep: {what} is {self.state.value}")
+        self.asleep = True
+
+    def leave_sleep(self) -> None:
+        self.asleep = False
+
+    def _check_awake(self, kind: str, target: str) -> None:
+        if self.asleep:
+            raise PlatformAsleep(f"{kind} {target}: the platform is asleep on the charger "
+                                 "(power save); it must wake up first")
+
     async def move_to(self, station: str) -> MoveResult:
         """``mobile move STATION``: plan, follow, dock."""
+        self._check_awake("mobile move", station)
         st = self.map.station(station)
         pose = self._pose()
         path = self.planner.plan((pose.x, pose.y), (st.x, st.y))
@@ -174,6 +204,7 @@ class MotionController:
 
     async def forward(self, distance: float) -> MoveResult:
         """``mobile forward D``: straight ahead by ``D`` metres (negative: backwards)."""
+        self._check_awake("mobile forward", f"{distance:+.3f} m")
         if not math.isfinite(distance):
             raise CommandRefused(f"mobile forward {distance}: not a number")
         pose = self._pose()
@@ -233,6 +264,7 @@ class MotionController:
                    path: list[tuple[float, float]], dock_heading: float | None) -> MoveResult:
         if self.busy:
             raise LabBotError(f"{kind} {target}: another move is running")
+        self._check_awake(kind, target)
         self._check_can_move(kind, target)
         self._kind, self._target, self._steps, self._path = kind, target, steps, path
         self._dock_heading = dock_heading

@@ -4,12 +4,26 @@ Each seam's ``impl`` key says whether it talks to hardware or to the simulated
 lab. The drivers are the same either way: only their byte transport changes
 (a CAN interface or the emulated CAN side; a serial port, an emulator's pty in
 real time, or a direct link to the emulator in accelerated runs).
+
+Power save on the charger (:meth:`Platform.sleep`, :meth:`Platform.wake`,
+:attr:`Platform.wake_time`), the way a real robot saves power and wear
+while it waits between runs, through the devices' own protocols: motion must
+be idle and is then refused; the drives are stopped and every heartbeat and
+the SYNC switched off (CiA 301); each LMS-200 stops continuous output; the
+gyro is NMT-stopped; localization is paused with its estimate kept; the
+simulated ground truth stops ticking. The CAN bus and the serial lines are
+silent then and (simulated) nothing is left on the clock, so idle hours cost
+no events. Wake-up reverses it and ends once localization has settled on
+the reflectors again (or its time is up: the status then says why motion
+would be refused). ``platform_sleep`` and ``platform_wake`` are published.
 """
 
 from __future__ import annotations
 
+import math
+
 from labbot_core.config import Config
-from labbot_core.errors import ConfigError, Problem
+from labbot_core.errors import ConfigError, LabBotError, Problem
 from labbot_core.events import EventBus
 from labbot_core.geometry import Pose2D
 from labbot_core.hw.can_gyro import CanGyro
@@ -17,7 +31,7 @@ from labbot_core.hw.cantransport import CanTransport, open_can_transport
 from labbot_core.hw.cia402.driver import Cia402Drive
 from labbot_core.hw.lms200.driver import Lms200, Lms200Options
 from labbot_core.hw.lms200.transport import SerialTransport, Transport
-from labbot_core.localization.localizer import Localizer, LocalizerSettings
+from labbot_core.localization.localizer import LocalizationStatus, Localizer, LocalizerSettings
 from labbot_core.localization.settings import EkfParams
 from labbot_core.motion.controller import MotionController
 from labbot_core.motion.field import MapDistance
@@ -27,7 +41,19 @@ from labbot_core.planning.planner import Planner
 from labbot_core.sim.lab import LASER_SECTIONS, SimLab, mount_of
 from labbot_core.timing import Scheduler
 
-__all__ = ["Platform", "build_platform"]
+__all__ = ["Platform", "PlatformSleepError", "build_platform"]
+
+#: how often the sleep and the wake look at what they wait for (clock seconds)
+_POLL = 0.02
+#: the wheels count as at rest for the sleep below this (rad/s): over a day's sleep,
+#: integrated as one step, that is well under a micrometre
+_AT_REST = 1e-9
+#: how long the wake waits for localization to settle before it reports it unsettled
+_SETTLE_LIMIT = 5.0
+
+
+class PlatformSleepError(LabBotError):
+    """The platform could not go to sleep or wake up: the message names the part and why."""
 
 
 class Platform:
@@ -65,6 +91,119 @@ class Platform:
             clock, self.drive, self.localizer, self.planner, lab_map, self.lasers,
             MotionParams.from_config(config, lab_map.robot_radius), events,
             MapDistance(lab_map, post_diameter=config["localization.reflector_diameter"]))
+        self._asleep = False
+        self._sleeping = False     # a sleep or a wake is in progress
+        #: how long the latest wake took (clock seconds), None before the first
+        self.last_wake: float | None = None
+        self.slept_at: float | None = None
+
+    # -- power save ------------------------------------------------------------
+    @property
+    def asleep(self) -> bool:
+        """True from the start of :meth:`sleep` to the end of :meth:`wake`."""
+        return self._asleep
+
+    @property
+    def wake_time(self) -> float:
+        """Clock seconds a wake-up takes: the latest one measured (with a 20 % margin), or
+        before the first an estimate from the configuration: drive enable (the heartbeat
+        SDOs and four 402 steps of a SYNC cycle each, with their state delays), the lasers'
+        mode switch and first scans, and localization's lag and status check."""
+        if self.last_wake is not None:
+            return 1.2 * self.last_wake + 0.05
+        d = self.drive.params
+        drive = 8 * d.cycle + 0.05
+        lasers = max((2 * sc.period + 0.01 for sc in self.lasers), default=0.0)
+        loc = self.localizer.settings.lag + 0.1 + 2 * _POLL
+        return drive + lasers + loc + 0.1
+
+    async def sleep(self) -> None:
+        """Put every part to its power-save state (see the module docstring).
+
+        Refused (:class:`~labbot_core.motion.controller.SleepRefused`) unless motion
+        is idle; a part that fails to go to sleep wakes the others up again and the
+        error is raised as :class:`PlatformSleepError`.
+        """
+        if self._asleep or self._sleeping:
+            raise PlatformSleepError("the platform is already asleep")
+        self.motion.enter_sleep()
+        self._asleep = self._sleeping = True
+        t0 = self.clock.now()
+        try:
+            await self.drive.sleep()
+            for laser in self.lasers:
+                await laser.pause()
+            self.gyro.sleep()
+            self.localizer.pause()
+            if self.sim is not None:
+                truth = self.sim.truth
+                end = self.clock.now() + 30.0
+                while not truth.at_rest(_AT_REST) and self.clock.now() < end:
+                    await self.clock.sleep(_POLL)
+                truth.pause()
+        except LabBotError as exc:
+            self._sleeping = False
+            self.events.publish("platform_sleep_failed", reason=str(exc))
+            try:
+                await self._wake_parts()
+            finally:
+                self._asleep = False
+                self.motion.leave_sleep()
+            raise PlatformSleepError(f"the platform could not go to sleep: {exc}") from exc
+        self._sleeping = False
+        self.slept_at = self.clock.now()
+        pose = self.localizer.estimate().pose
+        self.events.publish("platform_sleep", took=self.slept_at - t0, x=pose.x, y=pose.y,
+                            phi=pose.phi, wake_time=self.wake_time)
+
+    async def wake(self) -> None:
+        """Back from :meth:`sleep`: every part up, then localization settled on the reflectors.
+
+        A drive or laser that does not come up raises (its own error, naming it);
+        localization that does not settle within a few seconds is reported in the
+        ``platform_wake`` event and its status (motion then refuses).
+        """
+        if not self._asleep:
+            return
+        if self._sleeping:
+            raise PlatformSleepError("the platform is still going to sleep")
+        self._sleeping = True
+        t0 = self.clock.now()
+        try:
+            await self._wake_parts()
+            settled = await self._settle(t0)
+        finally:
+            self._sleeping = False
+        self._asleep = False
+        self.motion.leave_sleep()
+        self.last_wake = self.clock.now() - t0
+        loc = self.localizer
+        self.events.publish("platform_wake", took=self.last_wake, settled=settled,
+                            slept=t0 - (self.slept_at if self.slept_at is not None else t0),
+                            localization=loc.status.value, reason=loc.status_reason)
+
+    async def _wake_parts(self) -> None:
+        if self.sim is not None:
+            self.sim.truth.resume()
+        await self.drive.wake()
+        await self.gyro.wake()
+        for laser in self.lasers:
+            if laser.state == "standby":
+                await laser.resume()
+        self.localizer.resume()
+
+    async def _settle(self, t0: float) -> bool:
+        """Wait until every laser has scanned, a reflector matched and the status is OK."""
+        loc = self.localizer
+        matched = loc.counts["matched"]
+        end = self.clock.now() + _SETTLE_LIMIT
+        while self.clock.now() < end:
+            await self.clock.sleep(_POLL)
+            fresh = all(sc.last_time is not None and sc.last_time > t0 for sc in self.lasers)
+            if fresh and loc.counts["matched"] > matched and \
+                    loc.status is LocalizationStatus.OK and not math.isnan(loc.pose.x):
+                return True
+        return False
 
     async def start(self) -> None:
         """Bring every device up (drives enabled, gyro and lasers streaming)."""

@@ -18,6 +18,11 @@ step-by-step run would. A standing interval is kept in the history as its
 first and last entry (the same pose: interpolation between them is that pose).
 The slip's normal numbers are drawn from the generator in blocks (the same
 numbers, in the same order, as drawn one pair at a time).
+
+While the platform sleeps on its charger (:meth:`GroundTruth.pause`) the
+periodic integration is off: no timer runs. The wheels are at rest then (the
+platform waits for :meth:`GroundTruth.at_rest` before it pauses the truth),
+so the first query after the sleep takes the whole gap as one standing step.
 """
 
 from __future__ import annotations
@@ -85,6 +90,7 @@ class GroundTruth:
         self._history.append((self._t, self._x, self._y, self._phi))
         self.distance = 0.0  # metres travelled (true)
         self._tick: TimerHandle | None = None
+        self._paused = False
 
     def start(self) -> None:
         """Integrate periodically at the configured rate (besides every query)."""
@@ -95,6 +101,28 @@ class GroundTruth:
         if self._tick is not None:
             self._tick.cancel()
             self._tick = None
+
+    @property
+    def paused(self) -> bool:
+        return self._paused
+
+    def pause(self) -> None:
+        """The platform sleeps: integrate up to now, then no periodic step until :meth:`resume`."""
+        self.advance()
+        self._paused = self._tick is not None
+        self.stop()
+
+    def resume(self) -> None:
+        """Integrate the sleep (one standing step) and tick again if it ticked before."""
+        self.advance()
+        if self._paused:
+            self._paused = False
+            self.start()
+
+    def at_rest(self, eps: float = 0.0) -> bool:
+        """Both wheels turn at most ``eps`` rad/s now (0: exactly at rest)."""
+        left, right = self._wheel_speeds()
+        return abs(left) <= eps and abs(right) <= eps
 
     def _normal_pair(self) -> tuple[float, float]:
         """The generator's next two standard normal numbers (drawn in blocks)."""

@@ -30,6 +30,17 @@ commands stop arriving a drive stops its wheel by itself (0x6007). A drive
 leaving OPERATION ENABLED on its own sets FAULT and publishes
 ``drive_fault``. After LOST or FAULT both drives get zero velocity and a quick
 stop; :meth:`start` brings them up again (with a fault reset if needed).
+
+Power save on the charger (:meth:`sleep`, :meth:`wake`), so the bus goes
+silent: the stop sequence (zero velocity, standstill, SWITCH ON DISABLED,
+NMT PRE-OPERATIONAL: no SYNC, no PDOs), then by SDO on each drive the
+producer heartbeat time 0x1017 := 0 and the consumer heartbeat time of the
+host 0x1016:1 := 0 (CiA 301: zero disables either), and the host's own
+heartbeat stops; the host's supervision is off with the cycle. The drives
+keep their configuration in PRE-OPERATIONAL, so :meth:`wake` starts the
+host heartbeat, restores 0x1017 and 0x1016:1 from the setup plan, checks the
+mode display (a drive that lost its configuration, say power-cycled, gets the
+whole setup plan), then runs the start sequence's NMT start and enable steps.
 """
 
 from __future__ import annotations
@@ -154,6 +165,9 @@ class Cia402Drive(Drive):
         self._operational = False      # NMT start sent: the drives must stay OPERATIONAL
         self._stopping = False         # stop() runs: leaving OPERATION ENABLED is wanted
         self._task: Task[None] | None = None
+        #: True between :meth:`sleep` and :meth:`wake` (heartbeats off, bus silent)
+        self.asleep = False
+        self._waking = False           # the start in progress is a wake (short setup)
         self._unsubscribe: list[Callable[[], None]] = []
         for axis in self.axes:
             n = axis.node_id
@@ -193,6 +207,20 @@ class Cia402Drive(Drive):
         """
         return self._run(self._stop(), "stop")
 
+    def sleep(self) -> Future[None]:
+        """Power save: the stop sequence, then every heartbeat off (see the module docstring).
+
+        Ends in state OFF with :attr:`asleep` set; fails with
+        :class:`DriveSequenceError` naming the drive and the step.
+        """
+        return self._run(self._sleep(), "sleep")
+
+    def wake(self) -> Future[None]:
+        """Back from :meth:`sleep`: heartbeats restored, both drives OPERATION ENABLED."""
+        if not self.asleep:
+            return self.start()
+        return self._run(self._wake(), "wake")
+
     def _command(self, left: float, right: float) -> None:
         if self._stopping:
             raise CommandRefused(f"{self.name}: drive is stopping")
@@ -219,15 +247,22 @@ class Cia402Drive(Drive):
         self._task = Task(self.clock, coro, name=f"{self.name}.{what}")
         return self._task
 
+    async def _wake(self) -> None:
+        self._waking = True
+        await self._starting()
+
     async def _starting(self) -> None:
         try:
             await self._start()
+            self.asleep = False
         except DriveSequenceError as exc:
             # a failed start leaves the drives quick-stopped and the state saying why
             self._safe_targets()
             if self.state is DriveState.STARTING:
                 self.set_state(DriveState.FAULT, f"start failed: {exc}")
             raise
+        finally:
+            self._waking = False
 
     async def _start(self) -> None:
         p = self.params
@@ -273,6 +308,13 @@ class Cia402Drive(Drive):
         self.set_state(DriveState.ENABLED, "both drives OPERATION ENABLED")
 
     async def _configure(self, axis: _Axis) -> None:
+        if self._waking:   # the drive kept its configuration: only the heartbeats back
+            await self._write_all(axis, self._heartbeats_on(axis))
+            raw = await self._sdo_read(axis, obj.MODES_DISPLAY, "modes of operation display")
+            if int.from_bytes(raw[:1], "little", signed=True) == obj.MODE_PROFILED_VELOCITY:
+                axis.heartbeat_watch = self.clock.now()
+                return
+            self.count("wake_full_setup")
         for write in setup_plan(axis.node_id, self.params):
             await self._sdo_write(axis, write)
         axis.heartbeat_watch = self.clock.now()
@@ -316,6 +358,34 @@ class Cia402Drive(Drive):
         except DriveSequenceError as exc:
             failures.append(str(exc))
         self._finish_stop(failures)
+
+    async def _sleep(self) -> None:
+        await self._stop()
+        tasks = [Task(self.clock, self._write_all(a, self._heartbeats_off()),
+                      name=f"{self.name}.sleep.{a.side}") for a in self.axes]
+        for task in tasks:
+            await task
+        self._stop_heartbeat()
+        self.asleep = True
+        self.set_state(DriveState.OFF, "asleep: heartbeats off, SWITCH ON DISABLED in "
+                       "PRE-OPERATIONAL")
+
+    @staticmethod
+    def _heartbeats_off() -> list[SdoWrite]:
+        """The two heartbeat objects of a drive set to zero (CiA 301: disabled)."""
+        return [SdoWrite(obj.PRODUCER_HEARTBEAT, 0, (0).to_bytes(2, "little"),
+                         "producer heartbeat time: off"),
+                SdoWrite(obj.CONSUMER_HEARTBEAT, 1, (0).to_bytes(4, "little"),
+                         "consumer heartbeat time of the host: off")]
+
+    def _heartbeats_on(self, axis: _Axis) -> list[SdoWrite]:
+        """The setup plan's heartbeat writes for ``axis`` (0x1017, then 0x1016:1)."""
+        return [w for w in setup_plan(axis.node_id, self.params)
+                if w.index in (obj.PRODUCER_HEARTBEAT, obj.CONSUMER_HEARTBEAT)]
+
+    async def _write_all(self, axis: _Axis, writes: list[SdoWrite]) -> None:
+        for write in writes:
+            await self._sdo_write(axis, write)
 
     def _finish_stop(self, failures: list[str]) -> None:
         self._operational = False

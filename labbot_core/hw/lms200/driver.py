@@ -21,6 +21,15 @@ Start-up (:meth:`Lms200.start`, a task on the clock):
    the host port, then 250 ms of quiet;
 5. start streaming (0x20 0x24).
 
+Power save (:meth:`Lms200.pause`, :meth:`Lms200.resume`, tasks on the clock):
+pause asks for "values on request" (0x20 0x25, the real telegram that stops
+continuous output) and waits for its reply; the port stays open at the
+streaming rate and the scanner keeps its configuration, so nothing is on the
+line until resume. Resume resynchronises the decoder (whatever half-telegram
+is left is dropped, as after a baud switch) and asks for the stream again
+(0x20 0x24); a scanner that does not answer at the streaming rate (it was
+power-cycled) gets the whole start-up instead. State ``standby`` in between.
+
 Every request has a timeout and retries; a scanner that never answers ends
 the start with :class:`LaserTimeout` naming the port and the request. The
 transport's reader (a thread for a serial port) decodes telegrams and hands
@@ -179,7 +188,7 @@ class Lms200(LaserScanner):
         self._span = float(offsets.max())
         self._dt = self._span / (self.n_values - 1)
         self.period = scan_period(FIELD_ANGLE, self.resolution_deg, baud)
-        #: "off", "starting", "streaming", "stopped" or "failed"
+        #: "off", "starting", "streaming", "standby" (paused), "stopped" or "failed"
         self.state = "off"
         self.device_type = ""
         self.device_config: DeviceConfig | None = None
@@ -224,6 +233,30 @@ class Lms200(LaserScanner):
             self.transport.close()
         self.current_baud = None
         self._set_state("stopped")
+
+    def pause(self) -> Future[None]:
+        """Power save: stop continuous output (0x20 0x25) and wait for the scanner's reply.
+
+        Only from ``streaming``; the future fails with :class:`LaserError` otherwise,
+        or with the request's error (the state is then ``failed``).
+        """
+        if self.state != "streaming" or (self._task is not None and not self._task.done()):
+            fut: Future[None] = Future(self.clock)
+            fut.set_exception(LaserError(f"{self.port}: cannot pause a scanner that is "
+                                         f"{self.state}"))
+            return fut
+        self._task = self._spawn(self._pause(), f"{self.name} pause")
+        return self._task
+
+    def resume(self) -> Future[None]:
+        """Back from :meth:`pause`: resynchronise and stream again (0x20 0x24)."""
+        if self.state != "standby" or (self._task is not None and not self._task.done()):
+            fut: Future[None] = Future(self.clock)
+            fut.set_exception(LaserError(f"{self.port}: cannot resume a scanner that is "
+                                         f"{self.state}"))
+            return fut
+        self._task = self._spawn(self._resume(), f"{self.name} resume")
+        return self._task
 
     def request_status(self) -> Future[StatusBlock]:
         """Read the scanner's status block (0x31)."""
@@ -272,6 +305,40 @@ class Lms200(LaserScanner):
             self._accept_stream = False
             self.transport.close()
             self.current_baud = None
+            self._set_state("failed")
+            raise
+        self._set_state("streaming")
+
+    async def _pause(self) -> None:
+        try:
+            # scans already on their way still count; the stream ends with the reply
+            await self._mode(tg.Mode.ON_REQUEST, tg.values_on_request_request(),
+                             "the values-on-request request (0x20 0x25)")
+        except BaseException:
+            self._accept_stream = False
+            self._set_state("failed")
+            raise
+        self._accept_stream = False
+        self._set_state("standby")
+
+    async def _resume(self) -> None:
+        with self._rx_lock:
+            self._decoder.abandon()   # resynchronise: nothing half-received survives
+            self._sync_counters()
+        self._accept_stream = True
+        try:
+            await self._mode(tg.Mode.STREAM_ALL, tg.stream_all_request(),
+                             "the stream request (0x20 0x24)")
+        except LaserTimeout:
+            # no answer at the streaming rate: the scanner restarted; the whole start-up
+            self.count("resume_restarts")
+            self._accept_stream = False
+            self.transport.close()
+            self.current_baud = None
+            await self._start()
+            return
+        except BaseException:
+            self._accept_stream = False
             self._set_state("failed")
             raise
         self._set_state("streaming")
