@@ -130,11 +130,13 @@ class Platform:
         self._asleep = self._sleeping = True
         t0 = self.clock.now()
         try:
-            await self.drive.sleep()
+            # localization first: it keeps the estimate of the platform standing here,
+            # and no sensor falling silent on purpose can degrade it
+            self.localizer.pause()
             for laser in self.lasers:
                 await laser.pause()
             self.gyro.sleep()
-            self.localizer.pause()
+            await self.drive.sleep()   # its SDO answers also see the gyro's NMT stop delivered
             if self.sim is not None:
                 truth = self.sim.truth
                 end = self.clock.now() + 30.0
