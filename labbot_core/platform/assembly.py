@@ -155,8 +155,8 @@ class Platform:
         self._sleeping = False
         self.slept_at = self.clock.now()
         pose = self.localizer.estimate().pose
-        self.events.publish("platform_sleep", took=self.slept_at - t0, x=pose.x, y=pose.y,
-                            phi=pose.phi, wake_time=self.wake_time)
+        self.events.publish("platform_sleep", took=self.slept_at - t0, x=float(pose.x),
+                            y=float(pose.y), phi=float(pose.phi), wake_time=self.wake_time)
 
     async def wake(self) -> None:
         """Back from :meth:`sleep`: every part up, then localization settled on the reflectors.
