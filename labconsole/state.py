@@ -371,6 +371,16 @@ def describe_event(ev: Mapping[str, Any]) -> tuple[str, str, str] | None:
     if kind == "operator_notify":
         return ("NOTE", f"{p.get('reason', '')} ({float(p.get('seconds', 0)):.0f} s)",
                 "warning")
+    if kind == "platform_sleep":
+        return ("SLEEP", "asleep on the charger (power save: lasers on request, drives and "
+                         "gyro stopped, localization paused)", "info")
+    if kind == "platform_wake":
+        slept = float(p.get("slept") or 0.0)
+        return ("WAKE", f"awake after {slept / 3600:.1f} h in {float(p.get('took') or 0):.1f} s; "
+                        f"localization {p.get('localization', '?')}",
+                "info" if p.get("settled") else "warning")
+    if kind == "platform_sleep_failed":
+        return ("SLEEP", f"could not go to sleep: {p.get('reason', '')}", "error")
     if kind == "move_started":
         return ("MOVE", f"{p.get('kind', 'move')} {p.get('target', '')}", "info")
     if kind in ("move_failed", "move_aborted"):

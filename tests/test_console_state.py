@@ -177,10 +177,19 @@ def test_job_events_and_what_they_ask_to_read_again():
      "CRASH"),
     ("localization_status", {"status": "degraded", "reason": "few reflectors"}, "LOC"),
     ("robot_halted", {"reason": "RuntimeError: x"}, "ERROR"),
+    ("platform_sleep", {"took": 0.2}, "SLEEP"),
+    ("platform_wake", {"took": 0.1, "settled": True, "slept": 13320.0,
+                       "localization": "ok"}, "WAKE"),
 ])
 def test_the_log_describes_stops_errors_and_crashes(kind, payload, tag):
     got = describe_event({"seq": 1, "t": 0.0, "kind": kind, "payload": payload})
     assert got is not None and got[0] == tag
+
+
+def test_the_wake_says_how_long_it_slept():
+    got = describe_event({"seq": 1, "t": 0.0, "kind": "platform_wake", "payload": {
+        "took": 0.1, "settled": True, "slept": 13320.0, "localization": "ok"}})
+    assert got == ("WAKE", "awake after 3.7 h in 0.1 s; localization ok", "info")
 
 
 def test_the_log_leaves_out_the_pose_and_the_lines():

@@ -272,7 +272,7 @@ class Soak:
             if now - t0 > self.s.max_run:
                 r.abort("soak: the run took too long")
             if fault and not injected and now >= inject_at and \
-                    (fault != "obstacle" or r.platform.motion.state is MoveState.MOVING):
+                    (fault != "obstacle" or r.platform.motion.state is MoveState.FOLLOWING):
                 clear_at = self._inject(fault)
                 injected = True
             if injected and now >= clear_at and fault in r.faults.active:
