@@ -179,7 +179,9 @@ def parse_toml(text: str, file: str = "<string>") -> TomlSource:
             msg = msg[: m.start()].strip()
         raise InputError([Problem(file, line, f"TOML syntax: {msg}", col)]) from None
     scanner = _Scanner()
-    for lineno, line_text in enumerate(text.splitlines(), start=1):
+    # lines end at \n only, as tomllib and editors count them (str.splitlines also splits
+    # at \x1c-\x1e, \x85, \u2028... and would shift every later line number)
+    for lineno, line_text in enumerate(text.split("\n"), start=1):
         scanner.feed(lineno, line_text)
     return TomlSource(file=file, data=data, lines=scanner.lines)
 

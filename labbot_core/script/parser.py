@@ -412,7 +412,9 @@ def parse_script(text: str, file: str | Path, name: str | None = None
     path = Path(file)
     statements: list[Statement] = []
     problems: list[Problem] = []
-    for lineno, line in enumerate(text.splitlines(), start=1):
+    # lines end at \n only, as editors count them (str.splitlines also splits at
+    # \x0b, \x0c, \x1c-\x1e, \x85, \u2028, \u2029 and would shift later line numbers)
+    for lineno, line in enumerate(text.split("\n"), start=1):
         try:
             parsed = parse_line(line)
         except _Fail as f:

@@ -44,7 +44,7 @@ class SequenceStep:
 def parse_sequence(text: str, file: str = SEQUENCE_FILE) -> list[SequenceStep]:
     steps: list[SequenceStep] = []
     problems: list[Problem] = []
-    for lineno, raw in enumerate(text.splitlines(), start=1):
+    for lineno, raw in enumerate(text.split("\n"), start=1):  # \n only, as in parse_script
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue

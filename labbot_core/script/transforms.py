@@ -53,7 +53,7 @@ class NamedTransform:
 def parse_transforms(text: str, file: str) -> tuple[dict[str, NamedTransform], list[Problem]]:
     out: dict[str, NamedTransform] = {}
     problems: list[Problem] = []
-    for lineno, line in enumerate(text.splitlines(), start=1):
+    for lineno, line in enumerate(text.split("\n"), start=1):  # \n only, as in parse_script
         try:
             toks = tokenize(line)
             if not toks:

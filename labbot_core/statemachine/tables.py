@@ -126,6 +126,13 @@ def _tokens(text: str) -> list[tuple[str, str, int]]:
     return out
 
 
+def _lines(text: str) -> list[str]:
+    """The lines of a table: they end at ``\\n`` only, as editors count them (``str.splitlines``
+    also splits at ``\\x1c``-``\\x1e``, ``\\x85``, ``\\u2028``... and would shift later line
+    numbers)."""
+    return text.split("\n")
+
+
 def _suggest(word: str, known: list[str]) -> str:
     close = difflib.get_close_matches(word, known, n=1)
     return f" (did you mean '{close[0]}'?)" if close else f" (known: {', '.join(known)})"
@@ -134,7 +141,7 @@ def _suggest(word: str, known: list[str]) -> str:
 def parse_attributes(text: str, file: str) -> tuple[dict[str, Attribute], list[Problem]]:
     attrs: dict[str, Attribute] = {}
     problems: list[Problem] = []
-    for lineno, line in enumerate(text.splitlines(), start=1):
+    for lineno, line in enumerate(_lines(text), start=1):
         toks = _tokens(line)
         if not toks:
             continue
@@ -224,7 +231,7 @@ def parse_functions(text: str, file: str, attrs: Mapping[str, Attribute]
     problems: list[Problem] = []
     # gather entries: a line starting in column 1 opens one, indented lines continue it
     entries: list[tuple[int, list[tuple[int, list[tuple[str, str, int]], int]]]] = []
-    for lineno, line in enumerate(text.splitlines(), start=1):
+    for lineno, line in enumerate(_lines(text), start=1):
         toks = _tokens(line)
         if not toks:
             continue
