@@ -15,6 +15,7 @@ run, like the scripts.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -60,9 +61,10 @@ def parse_sequence(text: str, file: str = SEQUENCE_FILE) -> list[SequenceStep]:
                     seconds = float(words[2])
                 except ValueError:
                     seconds = -1.0
-                if not seconds >= 0:
-                    problems.append(Problem(file, lineno, f"expected seconds (a number >= 0), "
-                                            f"got {words[2]!r}", raw.index(words[2]) + 1))
+                if not (seconds >= 0 and math.isfinite(seconds)):
+                    problems.append(Problem(file, lineno, "expected seconds (a finite number "
+                                            f">= 0), got {words[2]!r}",
+                                            raw.index(words[2]) + 1))
                     continue
             steps.append(SequenceStep("wait", words[1], seconds, lineno))
         elif len(words) == 1 and _NAME.match(words[0]):
@@ -81,6 +83,8 @@ def load_sequence(root: str | Path) -> list[SequenceStep]:
     path = Path(root) / SEQUENCE_FILE
     try:
         text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError([Problem(str(path), None, f"not UTF-8 text ({exc.reason})")]) from None
     except OSError as exc:
         raise InputError([Problem(str(path), None, f"cannot read the sequence: "
                                                    f"{exc.strerror or exc}")]) from None
