@@ -150,6 +150,9 @@ class _Line:
                             f"got {tok.text}")
             raise _Fail(tok.column, f"{self.command}: unit '{tok.unit}' of {tok.text} is not "
                         f"one for {what} (use {known})")
+        if not math.isfinite(tok.number):
+            raise _Fail(tok.column, f"{self.command}: expected {what}, got {tok.text} (too "
+                        "large for a number)")
         self.pos += 1
         return Quantity(tok.number * units[tok.unit], unit, tok.text, tok.column)
 
