@@ -129,8 +129,15 @@ def _check_file(src: TomlSource, sections: Mapping[str, Section],
                         problems.append(src.problem(kpath, f"{dotted}.{key_name}: {err}"))
                         continue
                     if key.kind == "path":
-                        resolved = (base / key_value).resolve()
-                        if not resolved.exists():
+                        try:
+                            resolved = (base / key_value).resolve()
+                            exists = resolved.exists()
+                        except (OSError, ValueError) as exc:  # a NUL byte, a name too long
+                            problems.append(src.problem(
+                                kpath, f"{dotted}.{key_name}: not a usable file name "
+                                f"{key_value!r} ({exc})"))
+                            continue
+                        if not exists:
                             problems.append(src.problem(
                                 kpath, f"{dotted}.{key_name}: no such file {resolved}"))
                             continue
