@@ -59,6 +59,9 @@ _KEYS = {
     "reflector": {"name", "position", "sigma", "on"},
     "station": {"name", "device", "pose"},
 }
+#: largest coordinate (m) a map may hold: no lab is larger, and far beyond it the expansion
+#: of the obstacles by the robot's radius overflows (found by fuzzing, 1e300 m)
+MAX_COORDINATE = 10_000.0
 _VALIDITY_AT = re.compile(r"\[([-0-9.eE+]+) ([-0-9.eE+]+)\]")
 
 
@@ -107,11 +110,21 @@ class _Checker:
         return float(value)
 
     def numbers(self, value: Any, n: int, path: tuple[PathPart, ...], what: str,
-                expect: str) -> list[float] | None:
+                expect: str, coordinates: int = 0) -> list[float] | None:
+        """``n`` numbers, the first ``coordinates`` of them within :data:`MAX_COORDINATE`."""
         if not isinstance(value, list) or len(value) != n or not all(map(_is_number, value)):
             self.add(path, f"{what}: expected {expect}, got {value!r}")
             return None
+        if not self.within(value[:coordinates], path, what):
+            return None
         return [float(v) for v in value]
+
+    def within(self, xy: list[Any], path: tuple[PathPart, ...], what: str) -> bool:
+        if all(abs(v) <= MAX_COORDINATE for v in xy):
+            return True
+        self.add(path, f"{what}: coordinates must be within +-{MAX_COORDINATE:g} m, "
+                       f"got {xy!r}")
+        return False
 
     def polygon(self, value: Any, path: tuple[PathPart, ...], what: str) -> Polygon | None:
         if not isinstance(value, list) or len(value) < 3:
@@ -123,6 +136,9 @@ class _Checker:
             if not (isinstance(v, list) and len(v) == 2 and all(map(_is_number, v))):
                 self.add((*path, i), f"{what}: point {i + 1} must be [x, y] in metres, "
                                      f"got {v!r}")
+                ok = False
+                continue
+            if not self.within(v, (*path, i), f"{what}: point {i + 1}"):
                 ok = False
                 continue
             pts.append((float(v[0]), float(v[1])))
@@ -227,7 +243,7 @@ def _check(src: TomlSource) -> tuple[LabMap | None, list[Problem]]:
                    c.required(t, "name", ("reflector", i), f"[[reflector]] {i + 1}"))
         pos = c.required(t, "position", ("reflector", i), what)
         xy = c.numbers(pos, 2, ("reflector", i, "position"), f"{what} position",
-                       "[x, y] in metres") if pos is not None else None
+                       "[x, y] in metres", coordinates=2) if pos is not None else None
         sig = c.required(t, "sigma", ("reflector", i), what)
         sigma = c.number(sig, ("reflector", i, "sigma"), f"{what} sigma",
                          lambda v: 0.0 < v <= 0.5, "a survey uncertainty in metres above 0, "
@@ -257,7 +273,8 @@ def _check(src: TomlSource) -> tuple[LabMap | None, list[Problem]]:
             device = None
         pose = c.required(t, "pose", ("station", i), what)
         p = c.numbers(pose, 3, ("station", i, "pose"), f"{what} pose",
-                      "[x, y, heading] in metres and degrees") if pose is not None else None
+                      "[x, y, heading] in metres and degrees",
+                      coordinates=2) if pose is not None else None
         if n is not None and device is not None and p is not None:
             st = Station(n, device, p[0], p[1], math.radians(p[2]), src.line("station", i))
             stations.append(st)
