@@ -42,7 +42,7 @@ __all__ = [
 DEFAULT_SEED = 1.0
 DEFAULT_FILL = 0.5
 DEFAULT_MIN_AREA = 20.0
-_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+_NAME = re.compile(r"[a-z][a-z0-9_]*\Z")  # \Z: "$" would let "red\n" through
 _KEYS = {
     # key: (required, min, max, meaning)
     "hue": (True, -360.0, 360.0, "a hue angle in degrees"),

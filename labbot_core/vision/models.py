@@ -36,7 +36,7 @@ __all__ = ["MIN_POINTS", "DeviceModel", "ModelPoint", "load_model", "load_models
 
 #: a model needs three points: two are always matched exactly by the four unknowns
 MIN_POINTS = 3
-_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+_NAME = re.compile(r"[a-z][a-z0-9_]*\Z")  # \Z: "$" would let "name\n" through
 _REGION_KEYS = ("colour", "x", "y", "area")
 
 
