@@ -163,6 +163,24 @@ def fuzz_script(data: bytes) -> None:
         for st in script.statements:
             if not 1 <= st.line <= lines:
                 raise FuzzFailure(f"statement on line {st.line} of {lines}: {st.text!r}")
+            if not all(math.isfinite(v) for v in _numbers(st.args)):
+                raise FuzzFailure(f"line {st.line}: accepted a number that is not finite: "
+                                  f"{st.text!r}")
+
+
+def _numbers(args: Iterable[Any]) -> Iterator[float]:
+    """Every number in a statement's arguments (quantities, coordinates, force limits)."""
+    from labbot_core.script.syntax import Condition, Coords, Quantity
+
+    for a in args:
+        if isinstance(a, Quantity):
+            yield a.value
+        elif isinstance(a, Coords):
+            yield from a.values
+        elif isinstance(a, Condition):
+            yield a.condition.value
+        elif isinstance(a, tuple):
+            yield from _numbers(a)
 
 
 def fuzz_transforms(data: bytes) -> None:
