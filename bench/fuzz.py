@@ -3,7 +3,7 @@
 The targets, their allowed errors and their seeds are the registry of
 ``tests/fuzz_targets.py``. Each target runs in a subprocess of its own
 (``atheris.Fuzz`` ends the process), instrumented for coverage (the
-``labbot_core`` modules, not the numba-compiled ones), starting from its
+target's own modules, its ``cover``; never the numba-compiled ones), starting from its
 seeds: the real files of the repository (``scripts/``, ``maps/``...), inputs
 built from the code (a configuration file of every registered key, telegrams,
 CAN frames) and ``tests/fuzz_corpus/<target>/`` (the regression inputs).
@@ -33,6 +33,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import traceback
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -51,12 +52,21 @@ INPUT_TIMEOUT = 20
 def worker(name: str, seconds: int, corpus: Path, artifacts: Path) -> None:
     import atheris
 
-    with atheris.instrument_imports(include=["labbot_core"], exclude=NOT_INSTRUMENTED):
-        from tests import fuzz_targets
-        target = fuzz_targets.TARGETS[name]
+    from tests import fuzz_targets  # imports no labbot_core module by itself
+
+    target = fuzz_targets.TARGETS[name]
+    with atheris.instrument_imports(include=list(target.cover or ("labbot_core",)),
+                                    exclude=NOT_INSTRUMENTED):
         seeds = target.seeds()
-        for seed in seeds:  # imports the modules the target uses, under instrumentation
-            target.run(seed)
+        for i, seed in enumerate(seeds):  # imports what the target uses, under instrumentation
+            try:
+                target.run(seed)
+            except Exception:
+                (artifacts / f"crash-seed-{i:03d}").write_bytes(seed)
+                print(f"\n === Uncaught Python exception: ===\n"
+                      f"{traceback.format_exc().strip().splitlines()[-1]}\n"
+                      f"{traceback.format_exc()}", file=sys.stderr)
+                sys.exit(1)
     for i, seed in enumerate(seeds):
         (corpus / f"seed-{i:03d}").write_bytes(seed)
     max_len = max([4096, *(len(s) for s in seeds)])

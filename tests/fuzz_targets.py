@@ -67,6 +67,8 @@ class Target:
     allowed: tuple[str, ...]
     doc: str
     seeds: Callable[[], list[bytes]]
+    #: the modules whose coverage guides atheris (prefixes; the code under test)
+    cover: tuple[str, ...] = ()
 
 
 def run(name: str, data: bytes) -> Any:
@@ -163,12 +165,12 @@ def fuzz_script(data: bytes) -> None:
         for st in script.statements:
             if not 1 <= st.line <= lines:
                 raise FuzzFailure(f"statement on line {st.line} of {lines}: {st.text!r}")
-            if not all(math.isfinite(v) for v in _numbers(st.args)):
+            if not all(math.isfinite(v) for v in statement_numbers(st.args)):
                 raise FuzzFailure(f"line {st.line}: accepted a number that is not finite: "
                                   f"{st.text!r}")
 
 
-def _numbers(args: Iterable[Any]) -> Iterator[float]:
+def statement_numbers(args: Iterable[Any]) -> Iterator[float]:
     """Every number in a statement's arguments (quantities, coordinates, force limits)."""
     from labbot_core.script.syntax import Condition, Coords, Quantity
 
@@ -180,7 +182,7 @@ def _numbers(args: Iterable[Any]) -> Iterator[float]:
         elif isinstance(a, Condition):
             yield a.condition.value
         elif isinstance(a, tuple):
-            yield from _numbers(a)
+            yield from statement_numbers(a)
 
 
 def fuzz_transforms(data: bytes) -> None:
@@ -886,35 +888,52 @@ def _with_corpus(name: str, seeds: Callable[[], list[bytes]]) -> Callable[[], li
 
 _TARGETS = (
     Target("script", fuzz_script, ("ScriptSyntaxError",),
-           "a sequence script through load_script", lambda: _files("scripts/seq/**/*.seq")),
+           "a sequence script through load_script", lambda: _files("scripts/seq/**/*.seq"),
+           cover=("labbot_core.script.parser", "labbot_core.script.syntax")),
     Target("transforms", fuzz_transforms, (),
            "a *.trsf file through load_transforms (problems are returned)",
-           lambda: _files("scripts/transforms/*.trsf")),
+           lambda: _files("scripts/transforms/*.trsf"),
+           cover=("labbot_core.script.transforms", "labbot_core.script.parser")),
     Target("sequence", fuzz_sequence, ("InputError",), "sequence.txt through load_sequence",
-           lambda: _files("scripts/sequence.txt")),
+           lambda: _files("scripts/sequence.txt"),
+           cover=("labbot_core.script.sequence",)),
     Target("tables", fuzz_tables, ("TablesError",),
-           "attributes.txt and functions.txt through load_tables", _seed_tables),
+           "attributes.txt and functions.txt through load_tables", _seed_tables,
+           cover=("labbot_core.statemachine.tables",)),
     Target("check", fuzz_check, (),
            "a scripts directory through check_dir and check_function (problems returned)",
-           _seed_check),
+           _seed_check,
+           cover=("labbot_core.script", "labbot_core.statemachine.tables",
+                  "labbot_core.tomlsource")),
     Target("map", fuzz_map, ("MapError",), "a lab map through load_map",
-           lambda: _files("maps/*.toml")),
+           lambda: _files("maps/*.toml"),
+           cover=("labbot_core.planning.mapfile", "labbot_core.planning.labmap",
+                  "labbot_core.tomlsource")),
     Target("config", fuzz_config, ("ConfigError",), "a robot configuration through load_config",
-           _seed_config),
+           _seed_config,
+           cover=("labbot_core.config.loader", "labbot_core.config.schema",
+                  "labbot_core.tomlsource")),
     Target("colours", fuzz_colours, ("VisionFileError",), "the colour file through load_colours",
-           lambda: _files("scripts/vision/colours.toml")),
+           lambda: _files("scripts/vision/colours.toml"),
+           cover=("labbot_core.vision.colours", "labbot_core.tomlsource")),
     Target("model", fuzz_model, ("VisionFileError",), "a device model through load_model",
-           _seed_model),
+           _seed_model,
+           cover=("labbot_core.vision.models", "labbot_core.tomlsource")),
     Target("lms200_decoder", fuzz_lms200_decoder, ("TelegramError (block decoders only)",),
            "bytes in chunks through Decoder, decode_scan and the block decoders",
-           _seed_decoder),
+           _seed_decoder,
+           cover=("labbot_core.hw.lms200.telegram",)),
     Target("lms200_driver", fuzz_lms200_driver, ("LaserError (start/status futures)",),
-           "the Lms200 driver against a scanner scripted by the input", _seed_driver),
+           "the Lms200 driver against a scanner scripted by the input", _seed_driver,
+           cover=("labbot_core.hw.lms200",)),
     Target("cia402", fuzz_cia402, ("DriveSequenceError (start/stop futures)",
                                    "GyroError (gyro start)"),
-           "CAN frames of every COB-ID class while the CiA 402 drives run", _seed_can),
+           "CAN frames of every COB-ID class while the CiA 402 drives run", _seed_can,
+           cover=("labbot_core.hw.cia402", "labbot_core.hw.can_gyro",
+                  "labbot_core.hw.cantransport.sdo")),
     Target("can_gyro", fuzz_can_gyro, ("GyroError (start future)",),
-           "CAN frames into the gyro driver", _seed_gyro),
+           "CAN frames into the gyro driver", _seed_gyro,
+           cover=("labbot_core.hw.can_gyro",)),
 )
 
 def _strict(fn: Callable[[bytes], Any]) -> Callable[[bytes], Any]:
@@ -930,6 +949,7 @@ def _strict(fn: Callable[[bytes], Any]) -> Callable[[bytes], Any]:
 
 #: every fuzz target by name; seeds include the target's regression corpus
 TARGETS: dict[str, Target] = {
-    t.name: Target(t.name, _strict(t.run), t.allowed, t.doc, _with_corpus(t.name, t.seeds))
+    t.name: Target(t.name, _strict(t.run), t.allowed, t.doc, _with_corpus(t.name, t.seeds),
+                   t.cover)
     for t in _TARGETS
 }
