@@ -12,7 +12,11 @@ Threads: in real time the scheduler runs on a thread of its own
 (:meth:`start`) and every public method may be called from any thread; the
 call is carried out on the scheduler's thread and waited for. Accelerated
 (tests, benchmarks, the soak), the caller drives the clock
-(:meth:`run_until_complete`) and calls the methods from that same thread.
+(:meth:`run_until_complete`) and calls the methods from that same thread, or
+:meth:`start_in_thread` drives it on a thread of its own (a front end such as
+the console on another thread; a starved thread slows the simulated lab down
+but never trips a timeout), and the methods are carried out there as in real
+time.
 
 After a crash the record shows the function that began and never ended: it
 is marked interrupted, its attributes are unknown, and no function that
@@ -28,13 +32,15 @@ import itertools
 import logging
 import tempfile
 import threading
+import time
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
+from labbot_core.api.dryrun import DryRunReport, dry_run
 from labbot_core.api.types import FunctionInfo, JobInfo, JobState, UnmetInfo
 from labbot_core.config import Config
-from labbot_core.errors import LabBotError
+from labbot_core.errors import InputError, LabBotError
 from labbot_core.events import EventBus, Subscription
 from labbot_core.lab import Inventory, OutOfStock
 from labbot_core.planning import load_map
@@ -42,6 +48,7 @@ from labbot_core.platform import build_platform
 from labbot_core.platform.ops import MotionPlatformOps
 from labbot_core.script.interpreter import Interpreter, ScriptBusy
 from labbot_core.script.sequence import SequenceStep, load_sequence
+from labbot_core.sim.faults import FaultInjector
 from labbot_core.sim.operations import build_workcell
 from labbot_core.statemachine import StateMachine, StateRefused, load_tables
 from labbot_core.statemachine.settings import relaxed_from_config
@@ -55,7 +62,7 @@ from labbot_core.store import (
 )
 from labbot_core.timing import Future, Scheduler, Task
 
-__all__ = ["FunctionRefused", "Robot", "RobotBusy"]
+__all__ = ["FunctionRefused", "RequestReused", "Robot", "RobotBusy", "UnknownJob"]
 
 T = TypeVar("T")
 
@@ -65,6 +72,28 @@ log = logging.getLogger(__name__)
 
 class RobotBusy(LabBotError):
     """A job is running; the robot does one thing at a time."""
+
+
+class UnknownJob(LabBotError):
+    """No job of that id (in this run of the robot)."""
+
+    def __init__(self, job_id: str) -> None:
+        self.job_id = job_id
+        super().__init__(f"no job {job_id!r}")
+
+
+class RequestReused(LabBotError):
+    """A request id the record already gave to a job of an earlier run of the robot.
+
+    Within one run a retried request id returns its job; after a restart the job is
+    only in the record (``job``), so the request is refused rather than run twice.
+    """
+
+    def __init__(self, request_id: str, job: str) -> None:
+        self.request_id = request_id
+        self.job = job
+        super().__init__(f"request {request_id!r} belongs to job {job} (see labbot audit "
+                         f"--job {job}); it is not run again")
 
 
 class FunctionRefused(LabBotError):
@@ -102,6 +131,8 @@ class Robot:
                               "gripper and the camera have no real drivers yet (use --sim)")
         self.parts = build_workcell(self.clock, config, self.events, self.platform_ops,
                                     self.inventory)
+        #: the simulated lab's faults, for tests and the soak
+        self.faults = FaultInjector(self.clock, self.platform.sim, self.parts, self.events)
         self.run_name = config["robot.run"]
         if store_path is None:
             self._tmp = tempfile.TemporaryDirectory(prefix="labbot-")
@@ -120,6 +151,8 @@ class Robot:
         self._current: JobInfo | None = None
         self._task: Task[None] | None = None
         self._thread: threading.Thread | None = None
+        self._stop_driving: threading.Event | None = None
+        self._halted: BaseException | None = None
         self.started = False
         self._recover()
 
@@ -131,6 +164,9 @@ class Robot:
         """Run ``fn(*args)`` on the scheduler's thread and return its result."""
         if self._on_loop():
             return fn(*args)
+        if self._halted is not None:
+            raise LabBotError(f"the robot's clock stopped: {type(self._halted).__name__}: "
+                              f"{self._halted}")
         done: concurrent.futures.Future[T] = concurrent.futures.Future()
 
         def run() -> None:
@@ -163,8 +199,48 @@ class Robot:
         self.events.publish("robot_started", name=self.config["robot.name"],
                             simulated=self.config.simulated)
 
+    def start_in_thread(self, *, pace: float | None = None, timeout: float = 60.0) -> None:
+        """Accelerated: bring the platform up, then drive the clock on a thread of its own.
+
+        ``pace`` caps the clock at that many times the wall clock (None: as
+        fast as it runs). From then on every public method may be called from
+        any thread, as in real time; :meth:`close` stops the thread.
+        """
+        if self.clock.realtime:
+            raise LabBotError("start_in_thread drives an accelerated clock; a real-time "
+                              "robot runs its own thread (start)")
+        if pace is not None and not pace > 0:
+            raise LabBotError(f"pace must be positive, got {pace}")
+        self.start(timeout)
+        stop = self._stop_driving = threading.Event()
+        clock = self.clock
+
+        def drive() -> None:
+            wall0, t0 = time.monotonic(), clock.now()
+            try:
+                while not stop.is_set():
+                    clock.run_until(clock.now() + 0.01)
+                    if pace is not None:
+                        ahead = (clock.now() - t0) / pace - (time.monotonic() - wall0)
+                        if ahead > 0:
+                            stop.wait(ahead)
+            except Exception as exc:  # reported by an event and to every later call
+                self._halted = exc
+                self.events.publish("robot_halted", reason=f"{type(exc).__name__}: {exc}")
+
+        self._thread = threading.Thread(target=drive, name="labbot-robot", daemon=True)
+        self._thread.start()
+
     def close(self) -> None:
-        """Stop the clock's thread and release the devices and the record."""
+        """Stop the clock's thread and release the devices and the record.
+
+        A job still running is aborted first (a controlled stop, recorded as
+        such), so that closing never leaves a function half-written.
+        """
+        if self._current is not None:
+            self._abort_for_shutdown()
+        if self._stop_driving is not None:
+            self._stop_driving.set()
         if self._thread is not None:
             self.clock.stop()
             self._thread.join(5.0)
@@ -173,6 +249,52 @@ class Robot:
         self.store.close()
         if getattr(self, "_tmp", None) is not None:
             self._tmp.cleanup()
+
+    def _abort_for_shutdown(self) -> None:
+        try:
+            self.abort("shutdown")
+        except LabBotError:
+            log.exception("abort at shutdown")
+            return
+        if self._thread is None:  # accelerated: let the controlled stop run its course
+            end = self.clock.now() + 30.0
+            while self._current is not None and self.clock.now() < end:
+                self.clock.run_for(0.1)
+        else:
+            deadline = time.monotonic() + 10.0
+            while self._current is not None and time.monotonic() < deadline:
+                time.sleep(0.05)
+
+    def idle_until(self, t: float) -> None:
+        """Accelerated: wait on the charger until clock time ``t``, nothing requested.
+
+        A platform that can sleep (sensors and drives in their power-save
+        states) sleeps through the wait and wakes up before ``t``, so the idle
+        time is skipped rather than simulated scan by scan.
+        """
+        if self._thread is not None:
+            raise LabBotError("idle_until drives an accelerated clock")
+        if self._current is not None:
+            raise RobotBusy(f"busy with {self._current.name}")
+        if t <= self.clock.now():
+            return
+        sleep = getattr(self.platform, "sleep", None)
+        if sleep is None or self.platform_ops.at != "charger":
+            self.clock.run_until(t)
+            return
+        wake_time = self.platform.wake_time
+        if t - self.clock.now() <= 2 * wake_time:
+            self.clock.run_until(t)
+            return
+        self.clock.run_until_complete(self.clock.spawn(sleep()), timeout=60.0)
+        self.clock.run_until(max(self.clock.now(), t - wake_time))
+        self.clock.run_until_complete(self.clock.spawn(self.platform.wake()), timeout=120.0)
+        self.clock.run_until(t)
+
+    @property
+    def alive(self) -> bool:
+        """False once the real-time scheduler's thread has died (a call on it raised)."""
+        return self._thread is None or self._thread.is_alive()
 
     def run_until_complete(self, fut: Future[T], timeout: float | None = None) -> T:
         """Accelerated: drive the clock until ``fut`` is done."""
@@ -226,7 +348,7 @@ class Robot:
     def job(self, job_id: str) -> JobInfo:
         job = self.jobs.get(job_id)
         if job is None:
-            raise LabBotError(f"no job {job_id!r}")
+            raise UnknownJob(job_id)
         return job
 
     def _submit(self, kind: str, name: str, who: str, request_id: str | None) -> JobInfo:
@@ -235,6 +357,8 @@ class Robot:
                 self.store.job_for_request(who, request_id)
             if known is not None and known in self.jobs:
                 return self.jobs[known]
+            if known is not None:
+                raise RequestReused(request_id, known)
         if self._current is not None:
             raise RobotBusy(f"busy with {self._current.kind} {self._current.name} "
                             f"(job {self._current.id})")
@@ -249,7 +373,7 @@ class Robot:
         try:
             self.store.register_job(job.id, who, request_id)
         except DuplicateRequest as exc:
-            raise LabBotError(f"request {request_id!r} belongs to job {exc.job}") from None
+            raise RequestReused(str(request_id), exc.job) from None
         self.jobs[job.id] = job
         if request_id is not None:
             self._by_request[(who, request_id)] = job.id
@@ -324,21 +448,36 @@ class Robot:
             self.inventory.begin(function)
         except OutOfStock as exc:
             raise FunctionRefused(function, str(exc)) from None
-        try:
-            task = self.interpreter.invoke(function)
-        except StateRefused as exc:
+        unmet = self.machine.unmet(function) if function in self.machine.tables.functions \
+            else []
+        if unmet:  # refused: recorded as such, nothing begins
             self.inventory.cancel(function)
+            exc = StateRefused(function, unmet)
             self.store.refuse_function(job.id, function, job.who, scripts_hash(self.scripts),
                                        self.machine.state, Result.refused(exc.unmet, str(exc)))
-            raise FunctionRefused(function, str(exc), _unmet_info(exc)) from None
-        except ScriptBusy as exc:
-            self.inventory.cancel(function)
-            raise RobotBusy(str(exc)) from None
+            raise FunctionRefused(function, str(exc), _unmet_info(exc))
+        # nothing moves without the record of its start (a full disk stops it here)
+        try:
+            entry = self.store.begin_function(job.id, function, job.who,
+                                              scripts_hash(self.scripts), before)
         except LabBotError:
             self.inventory.cancel(function)
             raise
-        entry = self.store.begin_function(job.id, function, job.who,
-                                          scripts_hash(self.scripts), before)
+        try:
+            task = self.interpreter.invoke(function)
+        except LabBotError as exc:  # a broken script, a busy interpreter: it never started
+            self.inventory.cancel(function)
+            self.store.commit_function(entry, Result.failed(f"not started: {exc}"),
+                                       self.machine.state, consumables=self.inventory.stock())
+            if isinstance(exc, StateRefused):
+                raise FunctionRefused(function, str(exc), _unmet_info(exc)) from None
+            if isinstance(exc, InputError):  # a broken edit: refused before anything moved
+                raise FunctionRefused(function, str(exc)) from None
+            if isinstance(exc, ScriptBusy):
+                raise RobotBusy(str(exc)) from None
+            raise
+        n_margins = len(self.parts.arm.margin_log)
+        n_errors = len(self.parts.workcell.tool_errors)
         try:
             await task
         except Exception as exc:
@@ -360,8 +499,15 @@ class Robot:
             self.events.publish("sample", barcode=smp.barcode, run=smp.run,
                                 cell_density=smp.cell_density, viability=smp.viability,
                                 t=smp.t)
+        margins = self.parts.arm.margin_log[n_margins:]
+        worst = min(margins, key=lambda m: m.path_margin) if margins else None
+        errors = self.parts.workcell.tool_errors[n_errors:]
         return {"function": function, "duration_s": self.clock.now() - t0,
-                "attributes": dict(self.machine.state)}
+                "attributes": dict(self.machine.state),
+                "device": self.parts.workcell.docked,
+                "margin_deg": None if worst is None else worst.path_margin,
+                "margin_joint": None if worst is None else worst.path_joint,
+                "tool_errors_mm": [1e3 * e for _dev, e in errors]}
 
     def _samples(self) -> list[Sample]:
         """Barcode tubes stored since the last function, with their CEDEX figures."""
@@ -376,6 +522,17 @@ class Robot:
                               100.0 * found.reading.viability if found else None,
                               tube.sampled_at))
         return out
+
+    def dry_run(self, steps: list[SequenceStep] | None = None) -> DryRunReport:
+        """Check the sequence (or ``steps``) from the robot's state now; nothing moves."""
+        def snapshot() -> tuple[dict[str, str], Inventory, str | None]:
+            return (dict(self.machine.state), Inventory.from_dict(self.inventory.to_dict()),
+                    self.platform_ops.at)
+
+        # the state is read on the robot's thread; the check runs on the caller's
+        attributes, books, at = self._call(snapshot)
+        return dry_run(self.config, self.map, scripts=self.scripts, attributes=attributes,
+                       inventory=books, at=at, steps=steps)
 
     # -- control ----------------------------------------------------------------
     def pause(self) -> None:
@@ -396,10 +553,11 @@ class Robot:
         self._call(go)
 
     def set_breakpoint(self, file: str, line: int) -> None:
-        self.interpreter.add_breakpoint(file, line)
+        # on the scheduler's thread: the interpreter iterates the set before every line
+        self._call(self.interpreter.add_breakpoint, file, line)
 
     def clear_breakpoint(self, file: str, line: int) -> None:
-        self.interpreter.remove_breakpoint(file, line)
+        self._call(self.interpreter.remove_breakpoint, file, line)
 
     def acknowledge(self, who: str = "operator") -> None:
         """An operator's go-ahead after an obstacle stop (refused while the field is occupied)."""
@@ -456,6 +614,11 @@ class Robot:
 
     def attributes(self) -> dict[str, str]:
         return self._call(lambda: dict(self.machine.state))
+
+    def attribute_values(self) -> dict[str, list[str]]:
+        """Each attribute and the values it may take (what an operator may confirm)."""
+        return self._call(lambda: {name: list(a.values)
+                                   for name, a in self.machine.tables.attributes.items()})
 
     def samples(self, since: float | None = None) -> list[dict[str, Any]]:
         return self._call(lambda: [dataclasses.asdict(r) for r in self.store.samples(since=since)])

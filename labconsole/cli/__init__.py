@@ -7,11 +7,16 @@ import typer
 from labbot_core.errors import LabBotError
 from labconsole.cli import (
     check_cmd,
+    client_cmd,
     config_cmd,
+    console_cmd,
     drive_cmd,
     laser_cmd,
     plan_cmd,
     record_cmd,
+    sequence_cmd,
+    serve_cmd,
+    soak_cmd,
     vision_cmd,
 )
 from labconsole.cli.common import report_error, write_crash_log
@@ -33,6 +38,11 @@ plan_cmd.register(app)
 drive_cmd.register(app)
 check_cmd.register(app)
 record_cmd.register(app)
+sequence_cmd.register(app)
+soak_cmd.register(app)
+serve_cmd.register(app)
+client_cmd.register(app)
+console_cmd.register(app)
 
 
 def main(argv: list[str] | None = None) -> int:
