@@ -32,12 +32,24 @@ _KEY_PART = re.compile(rf"{_BARE}|{_QUOTED}")
 _TOMLLIB_POS = re.compile(r"\(at line (\d+), column (\d+)\)")
 
 
+def _basic_string(quoted: str) -> str:
+    """A quoted key's text with its escapes decoded (``"\\u001f"`` is the key tomllib sees)."""
+    if "\\" not in quoted:
+        return quoted[1:-1]
+    try:
+        return tomllib.loads(f"k = {quoted}")["k"]
+    except tomllib.TOMLDecodeError:  # tomllib parsed the whole file: cannot happen
+        return quoted[1:-1]
+
+
 def _split_key(key: str) -> list[str]:
     parts = []
     for m in _KEY_PART.finditer(key):
         p = m.group(0)
-        if p[0] in "\"'":
+        if p[0] == "'":
             p = p[1:-1]
+        elif p[0] == '"':
+            p = _basic_string(p)
         parts.append(p)
     return parts
 

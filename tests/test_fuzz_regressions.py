@@ -164,3 +164,15 @@ def test_a_colour_name_with_a_trailing_newline_is_refused():
 def test_a_device_name_with_a_trailing_newline_is_refused():
     with pytest.raises(InputError, match="device name 'centrifuge\n': expected lower-case"):
         model_from_regions("centrifuge\n", [])
+
+
+# -- TOML lines: an escaped quoted key is the key tomllib sees (found by hypothesis) -----
+
+def test_an_escaped_quoted_key_is_reported_on_its_own_line():
+    src = parse_toml('[colour."a"]\nhue = 1.0\nf = 2.0\n[colour."\\u001f"]\nhue = 1.0\n',
+                     "colours.toml")
+    assert src.line("colour", "\x1f") == 4 and src.line("colour", "\x1f", "hue") == 5
+    with pytest.raises(VisionFileError) as err:
+        parse_colours(src)
+    assert [(p.line, p.message) for p in err.value.problems] == [
+        (4, "colour name '\x1f': expected lower-case letters, digits and _")]
