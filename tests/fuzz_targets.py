@@ -763,11 +763,21 @@ def fuzz_can_gyro(data: bytes) -> None:
     gyro.stop()
 
 
-# -- the JSON-RPC server (issue 8) ---------------------------------------------------
-# Its target goes here once that branch is merged: ``fuzz_jsonrpc(data)`` feeding the
-# bytes to the server's request decoder (allowed: the documented JSON-RPC error replies,
-# nothing raised), a ``jsonrpc`` entry in TARGETS below and seeds from its tests. The
-# bench, the bounded atheris test and the corpus replay pick it up from the registry.
+# -- the JSON-RPC server (issue 8): in tests/fuzz_server.py --------------------------
+
+def _server(name: str) -> Callable[[bytes], Any]:
+    def run_server_target(data: bytes) -> Any:
+        from tests import fuzz_server
+        return getattr(fuzz_server, name)(data)
+    run_server_target.__name__ = name
+    return run_server_target
+
+
+def _server_seeds(name: str) -> Callable[[], list[bytes]]:
+    def seeds() -> list[bytes]:
+        from tests import fuzz_server
+        return getattr(fuzz_server, name)()
+    return seeds
 
 
 # -- seeds ---------------------------------------------------------------------------
@@ -934,6 +944,18 @@ _TARGETS = (
     Target("can_gyro", fuzz_can_gyro, ("GyroError (start future)",),
            "CAN frames into the gyro driver", _seed_gyro,
            cover=("labbot_core.hw.can_gyro",)),
+    Target("jsonrpc", _server("fuzz_jsonrpc"),
+           ("Fault -32700 (loads)", "Fault -32600 (to_request)", "Fault -32602 (bind)"),
+           "the daemon's lines through loads, to_request, bind and the answer encoders",
+           _server_seeds("seed_jsonrpc"),
+           cover=("labbot_core.server.jsonrpc", "labbot_core.server.methods")),
+    Target("tokens", _server("fuzz_tokens"), ("InputError",),
+           "the daemon's token file through TokenFile.load", _server_seeds("seed_tokens"),
+           cover=("labbot_core.server.tokens",)),
+    Target("server", _server("fuzz_server"),
+           ("the documented error answers (never -32603); closing only by a closing error",),
+           "arbitrary lines to a real RobotServer over a socket", _server_seeds("seed_server"),
+           cover=("labbot_core.server",)),
 )
 
 def _strict(fn: Callable[[bytes], Any]) -> Callable[[bytes], Any]:

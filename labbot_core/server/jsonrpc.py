@@ -13,6 +13,7 @@ import enum
 import json
 import math
 import pathlib
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -57,10 +58,20 @@ def _no_constant(name: str) -> Any:
     raise ValueError(f"{name} is not a JSON number")
 
 
+#: a \\u escape of a UTF-16 surrogate (paired ones decode to one character, lone ones stay)
+_SURROGATE_ESCAPE = re.compile(r"\\u[dD][89a-fA-F]")
+
+
 def loads(line: bytes) -> Any:
-    """The JSON value of ``line``, or :class:`Fault` -32700 saying what is wrong."""
+    """The JSON value of ``line``, or :class:`Fault` -32700 saying what is wrong.
+
+    The line must be UTF-8 (``json.loads`` of bytes would also take UTF-16 and UTF-32)
+    and its strings Unicode text: an unpaired surrogate escape (``"\\ud800"``) is a parse
+    error, not a string that no UTF-8 answer, log or record could hold.
+    """
     try:
-        return json.loads(line, parse_constant=_no_constant)
+        text = line.decode("utf-8")
+        value = json.loads(text, parse_constant=_no_constant)
     except UnicodeDecodeError as exc:
         raise Fault(PARSE_ERROR, f"parse error: not UTF-8 text ({exc.reason} at byte "
                     f"{exc.start})") from None
@@ -71,6 +82,16 @@ def loads(line: bytes) -> Any:
         raise Fault(PARSE_ERROR, "parse error: nested too deeply") from None
     except ValueError as exc:  # NaN/Infinity, integers with too many digits
         raise Fault(PARSE_ERROR, f"parse error: {exc}") from None
+    if _SURROGATE_ESCAPE.search(text):
+        try:
+            json.dumps(value, ensure_ascii=False).encode("utf-8")
+        except UnicodeEncodeError as exc:
+            raise Fault(PARSE_ERROR, f"parse error: an unpaired surrogate "
+                        f"\\u{ord(exc.object[exc.start]):04x} in a string (not Unicode "
+                        "text)") from None
+        except RecursionError:
+            raise Fault(PARSE_ERROR, "parse error: nested too deeply") from None
+    return value
 
 
 def to_request(obj: Any) -> Request:

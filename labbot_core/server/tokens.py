@@ -100,7 +100,9 @@ class TokenFile:
         problems: list[Problem] = []
         names: dict[str, int] = {}
         tokens: dict[str, int] = {}
-        for n, raw in enumerate(text.splitlines(), 1):
+        # lines end at \n only (read_text turned \r\n and \r into \n): str.splitlines()
+        # also splits at \x1c-\x1e, \x85, \u2028... and would shift later line numbers
+        for n, raw in enumerate(text.split("\n"), 1):
             line = raw.split("#", 1)[0].strip()
             if not line:
                 continue
