@@ -664,6 +664,30 @@ class CanRun:
     events: list[Any]
     sent: list[tuple[int, bytes]]
     state_before: Any
+    #: a KNOWN_CAN issue the run ended on (None: none)
+    known: str | None = None
+
+
+#: crashes found by fuzzing in code this work may not change (reported to the lead), by the
+#: function they raise from; the run ends there and is not counted as a crash, so that the
+#: fuzzer can go on. Each has a strict xfail test (tests/test_fuzz_protocols.py).
+KNOWN_CAN = {
+    # SdoClient._finish sets the result of a request future already cancelled by a new
+    # start()/stop() of the drive (a start, then another start or a stop, before the SDO
+    # answer): InvalidStateError out of the scheduler
+    ("sdo.py", "_finish"): "InvalidStateError",
+}
+
+
+def _known_can(exc: BaseException) -> str | None:
+    import traceback
+
+    frames = traceback.extract_tb(exc.__traceback__)
+    for f in reversed(frames):
+        want = KNOWN_CAN.get((Path(f.filename).name, f.name))
+        if want == type(exc).__name__:
+            return f"{want} in {Path(f.filename).name}:{f.name}"
+    return None
 
 
 def fuzz_cia402(data: bytes) -> CanRun:
@@ -705,16 +729,25 @@ def fuzz_cia402(data: bytes) -> CanRun:
     elif phase == 2:
         futures.append((drive.start(), (DriveSequenceError,)))
     state_before = drive.state
-    for can_id, payload, dt in can_frames(r, [*ids, -1, -2], to_drives):
-        if can_id == -1:
-            futures.append((drive.stop(), (DriveSequenceError,)))
-        elif can_id == -2:
-            futures.append((drive.start(), (DriveSequenceError,)))
-        else:
-            fuzzer.send(can_id, payload)
-            sent.append((can_id, payload))
-        clock.run_for(dt)
-    clock.run_for(0.6)  # past the heartbeat and step timeouts
+    try:
+        for can_id, payload, dt in can_frames(r, [*ids, -1, -2], to_drives):
+            if can_id == -1:
+                futures.append((drive.stop(), (DriveSequenceError,)))
+            elif can_id == -2:
+                futures.append((drive.start(), (DriveSequenceError,)))
+            else:
+                fuzzer.send(can_id, payload)
+                sent.append((can_id, payload))
+            clock.run_for(dt)
+        clock.run_for(0.6)  # past the heartbeat and step timeouts
+    except Exception as exc:
+        known = _known_can(exc)
+        if known is None:
+            raise
+        drive.close()
+        gyro.stop()
+        can.close()
+        return CanRun(drive, gyro, events, sent, state_before, known)
     for fut, allowed in futures:
         if not fut.done() or fut.cancelled():
             continue
