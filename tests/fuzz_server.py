@@ -39,8 +39,17 @@ from typing import Any
 
 from tests.fuzz_targets import FuzzFailure, Reader, documented, work_dir
 
-__all__ = ["SERVER_MAX_LINE", "expected_answers", "fuzz_jsonrpc", "fuzz_server", "fuzz_tokens",
-           "seed_jsonrpc", "seed_server", "seed_tokens"]
+__all__ = [
+    "SERVER_MAX_LINE",
+    "close_served",
+    "expected_answers",
+    "fuzz_jsonrpc",
+    "fuzz_server",
+    "fuzz_tokens",
+    "seed_jsonrpc",
+    "seed_server",
+    "seed_tokens",
+]
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -256,6 +265,14 @@ def served() -> _Served:
         _SERVED = _Served(robot, server, tokens, tmp)
         atexit.register(_SERVED.close)
     return _SERVED
+
+
+def close_served() -> None:
+    """Stop the process's robot and server (a test module's teardown; also done at exit)."""
+    global _SERVED
+    if _SERVED is not None:
+        _SERVED.close()
+        _SERVED = None
 
 
 def _notification(item: Any) -> bool:
