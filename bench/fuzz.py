@@ -40,9 +40,18 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-#: compiled with numba: their bytecode must stay as it is
-NOT_INSTRUMENTED = ["labbot_core.hw.lms200.crc", "labbot_core.sim.raycast",
-                    "labbot_core.localization.kernels", "labbot_core.sim.lms200_emulator"]
+def _numba_modules() -> list[str]:
+    """Every module of the core that uses numba: its compiled functions' bytecode must stay
+    as it is (numba cannot type atheris's probes)."""
+    core = ROOT / "labbot_core"
+    return sorted(".".join(p.relative_to(ROOT).with_suffix("").parts)
+                  for p in core.rglob("*.py") if re.search(r"^\s*(from|import) numba",
+                                                           p.read_text(), re.M))
+
+
+#: compiled with numba; atheris instruments whole top-level packages (its ``include`` keeps
+#: only the first name part), so these are excluded by name
+NOT_INSTRUMENTED = _numba_modules()
 #: an input slower than this (seconds) is a hang, reported like a crash
 INPUT_TIMEOUT = 20
 

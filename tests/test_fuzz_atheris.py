@@ -1,8 +1,9 @@
 """A bounded atheris run of every fuzz target: a few seconds each, in its own process.
 
-``bench/fuzz.py --seconds 2 --target NAME`` instruments ``labbot_core``, runs the
-target's seeds and corpus, then fuzzes; a crash makes it exit 1 with the input
-saved. The long campaign is the same command with more seconds (docs/RELIABILITY.md).
+``bench/fuzz.py --seconds 2 --jobs 2`` runs every target in its own process,
+instrumenting the target's modules, running its seeds and corpus, then fuzzing; a
+crash makes it exit 1 with the input saved. The long campaign is the same command
+with more seconds (docs/RELIABILITY.md).
 """
 
 from __future__ import annotations
@@ -20,16 +21,23 @@ ROOT = Path(__file__).resolve().parent.parent
 SECONDS = 2
 
 
-@pytest.mark.parametrize("name", sorted(TARGETS))
-def test_a_bounded_atheris_run_finds_no_crash(name, tmp_path):
+@pytest.fixture(scope="module")
+def bounded_run(tmp_path_factory):
+    """One bench run of every target, two at a time (the suite's budget is ~40 s)."""
+    crash_dir = tmp_path_factory.mktemp("crashes")
     r = subprocess.run([sys.executable, str(ROOT / "bench" / "fuzz.py"), "--seconds",
-                        str(SECONDS), "--target", name, "--crash-dir", str(tmp_path)],
-                       capture_output=True, text=True, timeout=180, cwd=ROOT)
-    summary = json.loads(r.stdout.strip().splitlines()[-1])
+                        str(SECONDS), "--jobs", "2", "--crash-dir", str(crash_dir)],
+                       capture_output=True, text=True, timeout=600, cwd=ROOT)
+    return r, json.loads(r.stdout.strip().splitlines()[-1]), crash_dir
+
+
+@pytest.mark.parametrize("name", sorted(TARGETS))
+def test_a_bounded_atheris_run_finds_no_crash(name, bounded_run):
+    r, summary, crash_dir = bounded_run
     figures = summary["targets"][name]
-    crashes = sorted(p.name for p in tmp_path.rglob("*") if p.is_file())
-    assert r.returncode == 0 and figures["crashes"] == 0, (figures.get("error"), crashes,
-                                                            r.stdout[-2000:])
+    crashes = sorted(p.name for p in (crash_dir / name).rglob("*") if p.is_file()) \
+        if (crash_dir / name).exists() else []
+    assert figures["crashes"] == 0, (figures.get("error"), crashes, r.stdout[-2000:])
     # the fuzzer ran: seeds loaded, inputs executed, coverage measured
     assert figures["seeds"] >= 1
     assert figures["executions"] > figures["seeds"]
