@@ -150,6 +150,9 @@ class _Line:
                             f"got {tok.text}")
             raise _Fail(tok.column, f"{self.command}: unit '{tok.unit}' of {tok.text} is not "
                         f"one for {what} (use {known})")
+        if not math.isfinite(tok.number):
+            raise _Fail(tok.column, f"{self.command}: expected {what}, got {tok.text} (too "
+                        "large for a number)")
         self.pos += 1
         return Quantity(tok.number * units[tok.unit], unit, tok.text, tok.column)
 
@@ -412,7 +415,9 @@ def parse_script(text: str, file: str | Path, name: str | None = None
     path = Path(file)
     statements: list[Statement] = []
     problems: list[Problem] = []
-    for lineno, line in enumerate(text.splitlines(), start=1):
+    # lines end at \n only, as editors count them (str.splitlines also splits at
+    # \x0b, \x0c, \x1c-\x1e, \x85, \u2028, \u2029 and would shift later line numbers)
+    for lineno, line in enumerate(text.split("\n"), start=1):
         try:
             parsed = parse_line(line)
         except _Fail as f:
