@@ -215,9 +215,9 @@ _SENTINEL = "fuzz-sentinel"
 #: internal errors found by fuzzing in code this work may not change, reported to the lead
 #: and tolerated (counted in ``ServerRun.known``) so that the fuzzer can go on past them;
 #: each has a strict xfail test in tests/test_fuzz_server.py that fails once it is fixed
-KNOWN_INTERNAL = (
-    # Robot.script_source: Path.resolve() of a name holding NUL raises ValueError
-    "internal error in script_source: ValueError: embedded null byte",
+KNOWN_INTERNAL: tuple[str, ...] = (
+    # none now; Robot.script_source of a name holding NUL (ValueError from Path.resolve())
+    # was fixed in api/robot.py
 )
 _ANSWER_TIMEOUT = 10.0
 

@@ -671,11 +671,9 @@ class CanRun:
 #: crashes found by fuzzing in code this work may not change (reported to the lead), by the
 #: function they raise from; the run ends there and is not counted as a crash, so that the
 #: fuzzer can go on. Each has a strict xfail test (tests/test_fuzz_protocols.py).
-KNOWN_CAN = {
-    # SdoClient._finish sets the result of a request future already cancelled by a new
-    # start()/stop() of the drive (a start, then another start or a stop, before the SDO
-    # answer): InvalidStateError out of the scheduler
-    ("sdo.py", "_finish"): "InvalidStateError",
+KNOWN_CAN: dict[tuple[str, str], str] = {
+    # none now; SdoClient._finish completing a request future a new start() had cancelled
+    # (InvalidStateError out of the scheduler) was fixed in hw/cantransport/sdo.py
 }
 
 

@@ -10,15 +10,14 @@ import math
 import struct
 
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from labbot_core.hw.can_gyro import CanGyro
 from labbot_core.hw.cantransport import SchedulerCanBus
+from labbot_core.hw.drive import DriveState
 from labbot_core.hw.lms200 import telegram as tg
 from labbot_core.timing import Scheduler
-from labbot_core.timing.tasks import InvalidStateError
 from tests.fuzz_targets import CAN_CLASSES, HOST_CLASSES, run
 
 SETTINGS = settings(max_examples=60, deadline=None,
@@ -204,12 +203,10 @@ def test_gyro_frames_against_the_documented_rules(frames):
     gyro.stop()
 
 
-@pytest.mark.xfail(strict=True, raises=InvalidStateError,
-                   reason="reported, not ours to fix (hw/cantransport/sdo.py): SdoClient."
-                          "_finish completes a request future a new start() cancelled")
-def test_known_a_second_start_before_the_sdo_answer_crashes_the_scheduler():
-    # found by hypothesis through the cia402 target: start twice, no fuzzed frame at all.
-    # When this passes (fixed), remove the entry of KNOWN_CAN in tests/fuzz_targets.py.
+def test_a_second_start_before_the_sdo_answer_takes_over_the_first():
+    # found by hypothesis through the cia402 target (start twice, no fuzzed frame at all):
+    # SdoClient._finish set the result of the request future the second start() had
+    # cancelled, InvalidStateError out of the scheduler; now the second start runs on
     from labbot_core.events import EventBus
     from labbot_core.hw.cia402 import Cia402Drive
     from labbot_core.sim.drive_node import build_emulated_can
@@ -220,10 +217,13 @@ def test_known_a_second_start_before_the_sdo_answer_crashes_the_scheduler():
     can = build_emulated_can(clock, config, rate_source=lambda t: 0.1, mode="accelerated")
     drive = Cia402Drive.from_config(clock, can.host, config, events=EventBus(clock))
     try:
-        drive.start()
+        first = drive.start()
         clock.run_for(0.0)
-        drive.start()
-        clock.run_for(1.0)
+        second = drive.start()
+        clock.run_for(2.0)
+        assert first.done() and second.done()
+        assert second.exception() is None
+        assert drive.state is DriveState.ENABLED
     finally:
         drive.close()
         can.close()

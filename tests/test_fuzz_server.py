@@ -178,12 +178,14 @@ def test_token_file_lines_count_newlines_only(tmp_path):
         (2, "token: expected 16 to 256 characters of A-Z a-z 0-9 - _")]
 
 
-# -- found, reported, not ours to fix ----------------------------------------------------
+# -- found by fuzzing, fixed ----------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason="reported (api/robot.py): script_source of a name "
-                                       "holding NUL answers -32603 (ValueError from resolve)")
-def test_known_script_source_of_a_name_with_nul_is_not_an_internal_error(server):
-    # When this passes (fixed), remove the entry of KNOWN_INTERNAL in tests/fuzz_server.py.
-    result = run("server", b'\x01{"jsonrpc":"2.0","id":1,"method":"script_source",'
-                           b'"params":["a\\u0000b"]}')
+@pytest.mark.parametrize("name", ["a\x00b", "*", "Pick*", ""])
+def test_script_source_of_a_name_with_nul_or_a_pattern_is_an_application_error(server, name):
+    # a NUL made Path.resolve() raise ValueError (-32603); a pattern such as "*" went to
+    # rglob and answered some script's text
+    msg = {"jsonrpc": "2.0", "id": 1, "method": "script_source", "params": [name]}
+    result = run("server", b"\x01" + json.dumps(msg).encode())
     assert not result.known, result
+    assert -32603 not in result.codes, result
+    assert sum(result.codes.values()) == 1, result   # an error, not a script's text

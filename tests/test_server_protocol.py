@@ -9,6 +9,7 @@ it: an error never costs the client its connection (except a wrong token).
 from __future__ import annotations
 
 import json
+import time
 
 import pytest
 
@@ -259,6 +260,11 @@ def test_a_line_of_64_kib_is_read_and_a_longer_one_refused(lab, op):
     exact = req[:-1] + b" " * (65536 - len(req)) + b"}"
     assert len(exact) == 65536
     op.send(exact + b"\n")
+    assert op.answer()["id"] == 1
+    # the same line ended by CRLF that TCP splits between "\r" and "\n": read, not refused
+    op.send(exact + b"\r")
+    time.sleep(0.2)
+    op.send(b"\n")
     assert op.answer()["id"] == 1
     # one byte more: refused, and the connection reads on after the newline
     op.send(exact[:-1] + b" }\n")

@@ -629,15 +629,21 @@ class Robot:
 
     def script_source(self, name: str) -> str:
         """The text of script ``name`` (a file under the scripts directory)."""
+        if not name or "\0" in name or any(c in name for c in "*?[]"):
+            raise LabBotError(f"{name!r}: expected a script's name or its path under "
+                              f"{self.scripts}")
         path = (self.scripts / name).resolve()
         if self.scripts.resolve() not in path.parents:
             raise LabBotError(f"{name}: not a file under {self.scripts}")
-        if not path.is_file():
-            hits = list(self.scripts.rglob(f"{Path(name).stem}.seq"))
+        if not path.is_file():  # a function's name: its script wherever it sits
+            hits = sorted(self.scripts.rglob(f"{Path(name).stem}.seq"))
             if not hits:
                 raise LabBotError(f"no script {name}")
             path = hits[0]
-        return path.read_text(encoding="utf-8")
+        try:
+            return path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise LabBotError(f"{path}: cannot read the script: {exc}") from None
 
     def map_text(self) -> str:
         return Path(self.map.file).read_text(encoding="utf-8")

@@ -195,7 +195,9 @@ class Connection(asyncio.Protocol):
             self._line(line)
         if start:
             del buf[:start]
-        if len(buf) > max_line and buf.find(b"\n") < 0 and not self.doomed:
+        # a line of max_line bytes may wait for its "\n" after its "\r" (TCP splits anywhere)
+        pending = len(buf) - (1 if buf.endswith(b"\r") else 0)
+        if pending > max_line and buf.find(b"\n") < 0 and not self.doomed:
             self._refuse_long(None)
             self._discarding = len(buf)
             buf.clear()

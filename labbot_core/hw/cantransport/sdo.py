@@ -130,10 +130,12 @@ class ExpeditedSdoClient:
         if self._timer is not None:
             self._timer.cancel()
             self._timer = None
+        # the request's awaiting task may have been cancelled meanwhile (a new start or a
+        # stop of the drive): its future is done already, the answer only ends the transfer
         if err is not None:
-            req.future.set_exception(err)
+            req.future.set_exception_if_pending(err)
         else:
-            req.future.set_result(data or b"")
+            req.future.set_result_if_pending(data or b"")
         self._next()
 
     def _on_response(self, _can_id: int, data: bytes, _t: float) -> None:
