@@ -172,6 +172,12 @@ class Scheduler(Clock):
         if not self.realtime:
             self._run_accelerated(until, stop_when)
             return
+        self._run_realtime(until, stop_when)
+
+    def _run_realtime(self, until: float | None, stop_when: Callable[[], bool] | None) -> None:
+        """Paced to the wall clock: wait for the next timer (or a new one), run it; a
+        periodic timer that fell behind skips the periods it missed (counted in
+        ``overruns``)."""
         heap = self._heap
         while True:
             if stop_when is not None and stop_when():
@@ -182,44 +188,37 @@ class Scheduler(Clock):
                     return
                 while heap and heap[0][2].cancelled:
                     heapq.heappop(heap)
-                if self.realtime:
-                    now = self.now()
-                    due = heap[0][0] if heap else None
-                    if until is not None and now >= until and (due is None or due > now):
-                        return
-                    if due is None or due > now:
-                        limit = due if due is not None else until
-                        if limit is None:
-                            self._cond.wait()
-                        else:
-                            self._cond.wait(max(0.0, (limit - now) / self.speed))
-                        continue
-                else:
-                    if not heap or (until is not None and heap[0][0] > until):
-                        if until is not None and until > self._now:
-                            self._now = until
-                        return
-                when, _seq, handle = heapq.heappop(heap)
-                if not self.realtime and when > self._now:
-                    self._now = when
+                now = self.now()
+                due = heap[0][0] if heap else None
+                if until is not None and now >= until and (due is None or due > now):
+                    return
+                if due is None or due > now:
+                    limit = due if due is not None else until
+                    if limit is None:
+                        self._cond.wait()
+                    else:
+                        self._cond.wait(max(0.0, (limit - now) / self.speed))
+                    continue
+                _when, _seq, handle = heapq.heappop(heap)
                 if handle.period is not None:
                     handle.index += 1
                     handle.when = handle.start + handle.index * handle.period
-                    if self.realtime:
-                        now = self.now()
-                        behind = int((now - handle.when) // handle.period)
-                        if behind > 0:
-                            handle.index += behind
-                            handle.when += behind * handle.period
-                            self.overruns += behind
+                    behind = int((self.now() - handle.when) // handle.period)
+                    if behind > 0:
+                        handle.index += behind
+                        handle.when += behind * handle.period
+                        self.overruns += behind
                     heapq.heappush(heap, (handle.when, next(self._seq), handle))
-            self.calls += 1
-            try:
-                handle.fn(*handle.args)
-            except Exception as exc:
-                if self.on_error is None:
-                    raise
-                self.on_error(exc, handle)
+            self._call(handle)
+
+    def _call(self, handle: TimerHandle) -> None:
+        self.calls += 1
+        try:
+            handle.fn(*handle.args)
+        except Exception as exc:
+            if self.on_error is None:
+                raise
+            self.on_error(exc, handle)
 
     def _run_accelerated(self, until: float | None,
                          stop_when: Callable[[], bool] | None) -> None:
@@ -255,7 +254,7 @@ class Scheduler(Clock):
                     handle.index += 1
                     handle.when = handle.start + handle.index * period
                     push(heap, (handle.when, next(seq), handle))
-            self.calls += 1
+            self.calls += 1        # _call, inlined: one Python call less per event
             try:
                 handle.fn(*handle.args)
             except Exception as exc:
