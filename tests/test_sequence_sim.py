@@ -182,6 +182,25 @@ def test_dry_run_refuses_when_consumables_run_out(tmp_path: Path) -> None:
         robot.close()
 
 
+@pytest.mark.parametrize("taken", [5, 23])
+def test_every_storage_slot_is_reachable_in_and_out(tmp_path: Path, taken: int) -> None:
+    # the soak found it: with five barcode tubes taken, the sixth sat so far out that
+    # backing off above it left the arm's workspace; the scripts retreat via the view
+    robot = _robot(tmp_path)
+    try:
+        for kind in ("nunc", "cedex", "barcode"):
+            rack = robot.inventory.rack("storage", kind)
+            for slot in range(rack.size):
+                robot.inventory.confirm("storage", slot, "free" if slot < taken else "full",
+                                        kind)
+        for slot in range(min(taken, 19)):  # and the fridge's free slot as far on
+            robot.inventory.confirm("fridge", slot, "full")
+        report = robot.dry_run()
+        assert report.ok, report.first_failure
+    finally:
+        robot.close()
+
+
 def test_cli_dry_run_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["sequence", "--sim", "--dry-run", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
