@@ -12,7 +12,10 @@ side at a random distance ahead. Counted: contacts (the platform's footprint
 touching the person's circle), separately for people who step in farther
 than the stopping distance (the field's design case: must be zero) and
 closer (nothing can stop in time); and the stop latency from the first
-intrusion into the protective field to standstill.
+intrusion into the protective field to standstill. "Step in farther" is
+measured when the field first sees the person: the distance along the path
+from the platform's front to the near edge of the person's place on the path
+(where they will stand), against the stopping distance at that speed.
 
     python bench/docking.py [--dockings N] [--scenarios M] [--seed S]
 
@@ -142,6 +145,7 @@ def obstacle(seed: int, cfg_seed: int) -> dict:
     min_gap = math.inf
     intrusion_t = None
     intrusion_gap = None
+    step_in_gap = None
     intrusion_v = None
     stop_t = None
     while not task.done() and clock.now() < t_in + 60.0:
@@ -162,6 +166,8 @@ def obstacle(seed: int, cfg_seed: int) -> dict:
             if shape.contains(np.array([near_x]), np.array([ry]))[0] or \
                     shape.contains(np.array([rx]), np.array([abs(ry) - person_r]))[0]:
                 intrusion_t, intrusion_gap, intrusion_v = now, gap, speed
+                # where the person will stand (on the path), ahead of the platform's front
+                step_in_gap = (x_p - person_r) - (tp.x + radius)
         elif stop_t is None and abs(truth.velocity()[0]) < 0.001:
             stop_t = now
     with contextlib.suppress(MotionError, TimeoutError):
@@ -171,7 +177,11 @@ def obstacle(seed: int, cfg_seed: int) -> dict:
     return {"seed": seed, "contact": min_gap < 0.0, "min_gap_m": min_gap,
             "intrusion_gap_m": intrusion_gap, "speed": intrusion_v,
             "stopping_distance_m": stopping,
-            "farther_than_stopping": (intrusion_gap or 0.0) > stopping,
+            "step_in_gap_m": step_in_gap,
+            # the design case: the person's place on the path lies beyond the stopping
+            # distance when the field first sees them (the euclidean gap while they are still
+            # beside the path says nothing about where they will stand)
+            "farther_than_stopping": (step_in_gap or 0.0) > stopping,
             "latency_s": (stop_t - intrusion_t) if (stop_t and intrusion_t) else None}
 
 

@@ -25,8 +25,11 @@ MOTION = register("motion", "Path following, protective stops and resumption.", 
         "place.", unit="deg", min=0.0, max=10.0),
     Key("stop_decel", 0.6, "Deceleration of a protective stop.", unit="m/s^2", min=0.05,
         max=5.0),
-    Key("react", 0.05, "Time from an intrusion to braking: a scan period, the fusion lag, "
-        "a control period.", unit="s", min=0.0, max=1.0),
+    Key("react", 0.08, "Time from an intrusion to braking: the scan's period and "
+        "transmission (up to 30 ms at 75 Hz and 500 kbaud), then the check, the command by "
+        "RPDO at the next SYNC and the drive's velocity loop (40 ms from the stop to the "
+        "first deceleration, measured in the simulated lab with bench/docking.py).",
+        unit="s", min=0.0, max=1.0),
     Key("side_margin", 0.10, "Protective field: added to the footprint's half-width.",
         unit="m", min=0.0, max=1.0),
     Key("turn_margin", 0.15, "Protective field when turning in place: ring around the "
