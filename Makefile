@@ -23,8 +23,8 @@ lint: $(STAMP)
 test: lint
 	$(BIN)/pytest -n 2
 
-bench: $(STAMP)
-	$(BIN)/python bench/planning.py
+bench: $(STAMP)  # every benchmark at its defaults (about an hour; figures in each last line)
+	for b in bench/*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis .ruff_cache *.egg-info
