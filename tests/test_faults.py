@@ -103,6 +103,26 @@ def test_a_laser_falling_silent_stops_the_platform_until_it_returns(bot: Bot) ->
     assert bot.robot.platform.localizer.status is LocalizationStatus.OK
 
 
+def test_a_laser_silent_before_a_move_holds_it_until_the_laser_returns(bot: Bot) -> None:
+    # the soak found it: a laser falling silent while the platform stood (the arm working)
+    # failed the next mobile move outright; now the move waits as one under way does
+    r = bot.robot
+    r.faults.inject("laser_silent", scanner="rear")
+    bot.until(lambda: r.platform.localizer.status is LocalizationStatus.DEGRADED, 5.0)
+    job = bot.call("PickCedexCedex")
+    bot.until(lambda: r.platform.motion.state is MoveState.WAITING_FOR_LOCALIZATION, 10.0)
+    bot.clock.run_for(20.0)
+    assert not bot.moving() and job.state is JobState.RUNNING
+    stops = bot.of("motion_stop")
+    assert stops[-1].payload == {"reason": "localization degraded",
+                                 "detail": "laser rear silent"}
+    r.faults.clear("laser_silent")
+    bot.finish(job)
+    assert job.state is JobState.DONE, job.error
+    assert any(e.payload.get("reason") == "localization OK again"
+               for e in bot.of("motion_resumed"))
+
+
 def test_garbage_and_bad_crcs_on_a_laser_line_are_counted_and_survived(bot: Bot) -> None:
     job = bot.call("PickCedexCedex")
     bot.until(bot.moving)

@@ -90,6 +90,7 @@ class RunRecord:
     acknowledged: int
     resumed: bool                     # every stop of the run was followed by a resumption
     samples: int
+    memory_mb: float = 0.0            # the process's resident memory after the run
 
 
 @dataclass
@@ -323,6 +324,7 @@ class Soak:
             for name in ("nunc_tubes", "cedex_cups", "barcode_tubes", "fridge_slots",
                          "waste_room"):
                 used[name] += max(0, before[name] - after[name])
+            rec.memory_mb = rss_bytes() / 2**20
             report.runs.append(rec)
             if k == 0:
                 report.memory_start = rss_bytes()

@@ -278,6 +278,13 @@ class MotionController:
         self._done = Future(self.clock)
         self._publish("move_started", kind=kind, target=target, path=[list(p) for p in path])
         self._next_step()
+        if self.localizer.status is LocalizationStatus.DEGRADED and self._phase is not None:
+            self._stops += 1
+            self._publish("motion_stop", reason="localization degraded",
+                          detail=self.localizer.status_reason)
+            self.state = MoveState.WAITING_FOR_LOCALIZATION
+            self._stopped_at, self._notified = self.clock.now(), False
+            self._publish("motion_waiting", state=self.state.value)
         self._timer = self.clock.call_every(1.0 / self.params.rate, self._tick,
                                             first=self.clock.now())
         result = await self._done
@@ -288,7 +295,10 @@ class MotionController:
     def _check_can_move(self, kind: str, target: str) -> None:
         if self.drive.state is not DriveState.ENABLED:
             raise LabBotError(f"{kind} {target}: drive is {self.drive.state.value}")
-        if self.localizer.status is not LocalizationStatus.OK:
+        # LOST (or not started): the pose is not known, nothing to wait for. DEGRADED (a
+        # laser silent, too few reflectors) starts the move waiting, as one that degrades
+        # on the way does: it goes once localization is OK again, or fails if it is lost
+        if self.localizer.status not in (LocalizationStatus.OK, LocalizationStatus.DEGRADED):
             raise LabBotError(f"{kind} {target}: localization is "
                               f"{self.localizer.status.value} ({self.localizer.status_reason})")
 

@@ -129,9 +129,9 @@ class SimPa10Arm(Arm):
         self._goals: dict[tuple[Transform, bytes], Solution] = {}
         self._pending: _Plan | None = None
         #: (clock time, pose) at every servo cycle of every motion
-        self.trace: BoundedLog[tuple[float, Transform]] = BoundedLog(100_000)
+        self.trace: BoundedLog[tuple[float, Transform]] = BoundedLog(20_000)
         #: (clock time, joints) at every servo cycle of every motion
-        self.joint_trace: BoundedLog[tuple[float, np.ndarray]] = BoundedLog(100_000)
+        self.joint_trace: BoundedLog[tuple[float, np.ndarray]] = BoundedLog(20_000)
         #: the workspace margin of every motion, in order
         self.margin_log: BoundedLog[MarginRecord] = BoundedLog(10_000)
 
