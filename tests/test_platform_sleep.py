@@ -252,7 +252,8 @@ def test_a_sleep_while_moving_is_refused(slept):
 
 
 # -- the wire, on small rigs -----------------------------------------------------------
-def test_laser_pause_and_resume_telegrams(biolab):
+def _laser_rig(biolab):
+    """An emulated LMS-200 on a direct link, and the real driver on it (not started)."""
     clock = Scheduler()
     params = LaserSimParams.defaults()
     scene = LaserScene(biolab, reflector_diameter=params.reflector_diameter)
@@ -260,7 +261,11 @@ def test_laser_pause_and_resume_telegrams(biolab):
                          np.random.default_rng(1), params)
     transport = DirectTransport(clock, port="direct:front")
     emu.connect_direct(transport)
-    driver = Lms200("front", clock, Pose2D(), transport)
+    return clock, emu, transport, Lms200("front", clock, Pose2D(), transport)
+
+
+def test_laser_pause_and_resume_telegrams(biolab):
+    clock, emu, transport, driver = _laser_rig(biolab)
     scans: list = []
     driver.add_listener(scans.append)
     written: list[bytes] = []
@@ -287,14 +292,7 @@ def test_laser_pause_and_resume_telegrams(biolab):
 
 
 def test_laser_resume_restarts_a_scanner_that_was_power_cycled(biolab):
-    clock = Scheduler()
-    params = LaserSimParams.defaults()
-    scene = LaserScene(biolab, reflector_diameter=params.reflector_diameter)
-    emu = Lms200Emulator(clock, scene, lambda t: Pose2D(6.0, 2.0, math.pi / 2),
-                         np.random.default_rng(1), params)
-    transport = DirectTransport(clock, port="direct:front")
-    emu.connect_direct(transport)
-    driver = Lms200("front", clock, Pose2D(), transport)
+    clock, emu, _transport, driver = _laser_rig(biolab)
     clock.run_until_complete(driver.start(), timeout=30.0)
     clock.run_until_complete(driver.pause(), timeout=5.0)
     emu.baud = emu.power_on_baud          # the scanner lost power: back at 9600 baud
