@@ -63,7 +63,7 @@ from labbot_core.events import EventBus
 from labbot_core.hw.arm import Transform
 from labbot_core.hw.force import ForceCondition, Wrench
 from labbot_core.lab import Inventory, InventorySlots
-from labbot_core.lab.items import BarcodeTube, Item
+from labbot_core.lab.items import Item
 from labbot_core.platform.ops import MotionPlatformOps
 from labbot_core.script.operations import CenteringSettings, SeamOperations, VisionOps
 from labbot_core.script.transforms import load_transforms
@@ -321,17 +321,11 @@ class Workcell:
     async def _scan(self, scanner: Scanner, window: Transform, speed: float,
                     attempts: int = 10) -> str:
         """Read attempts, the tube moved a little (along the window) between them."""
-        for attempt in range(attempts):
-            if attempt:
-                shift = Transform.from_coords(scanner.shift(attempt), 0.0, 0.0)
-                await self.arm.move(window @ shift, speed)
-            code = await scanner.scan()
-            if code is not None:
-                return code
-        item = scanner.item
-        assert item is not None
-        why = "" if isinstance(item, BarcodeTube) else " (it has no barcode label)"
-        scanner.refuse(f"read no barcode on {item.describe()} in {attempts} attempts{why}")
+        async def shift(attempt: int) -> None:
+            await self.arm.move(window @ Transform.from_coords(scanner.shift(attempt), 0.0,
+                                                               0.0), speed)
+
+        return await scanner.read(attempts, between=shift)
 
     def moved_away(self) -> None:
         """A motion away from a device that holds the held item: take it back."""

@@ -22,6 +22,7 @@ Contacts: none (the tube is held in front of the window).
 
 from __future__ import annotations
 
+from collections.abc import Awaitable, Callable
 from typing import Any
 
 import numpy as np
@@ -98,9 +99,16 @@ class Scanner(SimDevice):
         self.clock.call_later(self.params.scanner_attempt_time, done)
         return fut
 
-    async def read(self, attempts: int = 10) -> str:
-        """Attempt up to ``attempts`` times; the barcode, or refused after the last."""
-        for _ in range(attempts):
+    async def read(self, attempts: int = 10,
+                   between: Callable[[int], Awaitable[None]] | None = None) -> str:
+        """Attempt up to ``attempts`` times; the barcode, or refused after the last.
+
+        ``between(attempt)`` (optional) runs before every attempt after the first:
+        the robot moving the tube a little along the window.
+        """
+        for attempt in range(attempts):
+            if attempt and between is not None:
+                await between(attempt)
             code = await self.scan()
             if code is not None:
                 return code
