@@ -12,6 +12,7 @@ from textual.binding import Binding, BindingType
 from textual.containers import Grid, Horizontal, Vertical, VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import Button, Label, Select, Static
+from textual.widgets._select import SelectOverlay
 
 __all__ = ["KEYS", "ConfirmStateScreen", "HelpScreen"]
 
@@ -81,6 +82,22 @@ class HelpScreen(ModalScreen[None]):
             yield Static(Text("escape closes this help", "dim"))
 
 
+class StateSelect(Select[str]):
+    """A :class:`Select` that survives the app quitting while it mounts.
+
+    Textual's Select fills its option list on mount without checking that the
+    list is still there; it is not when the console quits (``q``, or the end of
+    a session) in the moment this dialog opens, after an abort left attributes
+    unknown, and the quit then ends in a traceback. Textual's own
+    ``_watch_expanded`` guards the same query the same way.
+    """
+
+    def _setup_options_renderables(self) -> None:
+        if not self.query(SelectOverlay):
+            return          # removed while mounting: nothing left to fill
+        super()._setup_options_renderables()
+
+
 class ConfirmStateScreen(ModalScreen[dict[str, str] | None]):
     """State each unknown attribute; returns the values, or None when put off."""
 
@@ -122,8 +139,8 @@ class ConfirmStateScreen(ModalScreen[dict[str, str] | None]):
                 for attr in self.unknown:
                     yield Label(attr)
                     options = [(v, v) for v in self.values.get(attr, [])]
-                    yield Select(options, prompt=f"state {attr}", id=f"attr-{attr}",
-                                 compact=True)
+                    yield StateSelect(options, prompt=f"state {attr}", id=f"attr-{attr}",
+                                      compact=True)
             yield Static("", id="problem")
             with Horizontal():
                 yield Button("Confirm (ctrl+s)", id="confirm", variant="warning",
