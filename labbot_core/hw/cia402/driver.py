@@ -23,8 +23,11 @@ Supervision, both directions (CiA 301 heartbeat, CiA 402 communication
 timeout): the drives produce a heartbeat every ``heartbeat_period`` and this
 driver consumes it; a heartbeat missing for ``heartbeat_timeout``, TPDOs
 missing for ``tpdo_timeout_cycles`` cycles, or a drive reporting another NMT
-state than OPERATIONAL sets the state LOST and publishes ``drive_lost``. The
-host produces its own heartbeat (node ``host_node``), which the drives
+state than OPERATIONAL sets the state LOST and publishes ``drive_lost``.
+Silence is counted in the host's own time: where the host's cycle ran late (the
+process stalled: a garbage collection, a loaded machine), the lateness is not
+charged to the drives, as a drive cannot answer a SYNC the host has not sent.
+The host produces its own heartbeat (node ``host_node``), which the drives
 consume, and each drive watches its RPDO deadline (``command_timeout``): when
 commands stop arriving a drive stops its wheel by itself (0x6007). A drive
 leaving OPERATION ENABLED on its own sets FAULT and publishes
@@ -113,6 +116,9 @@ class _Axis:
     nmt_state: int | None = None
     heartbeat_watch: float | None = None  # clock time heartbeat supervision began
     tpdo_watch: float | None = None
+    # the host's lateness (Cia402Drive._host_late) when each silence began
+    late_at_heartbeat: float = 0.0
+    late_at_tpdo: float = 0.0
     error_code: int = 0                  # latest EMCY
 
     @property
@@ -159,6 +165,9 @@ class Cia402Drive(Drive):
         self._sync_count = 0
         self._sync_time = 0.0
         self._delivered = -1
+        #: seconds the host's own cycle ran late in total; not charged to the drives
+        self.host_late = 0.0
+        self._supervised_at: float | None = None
         self._cycle_timer: TimerHandle | None = None
         self._heartbeat_timer: TimerHandle | None = None
         self._waiters: list[_Waiter] = []
@@ -288,6 +297,7 @@ class Cia402Drive(Drive):
         for axis in self.axes:
             self.transport.send(COB_NMT, nmt(NMT_START, axis.node_id))
             axis.tpdo_watch = now
+            axis.late_at_tpdo = self.host_late
         self._operational = True
         # controlword 0 (disable voltage) brings every state but FAULT to SWITCH ON DISABLED
         await self._until("disable voltage", self.axes, lambda a: a.state in (
@@ -313,11 +323,13 @@ class Cia402Drive(Drive):
             raw = await self._sdo_read(axis, obj.MODES_DISPLAY, "modes of operation display")
             if int.from_bytes(raw[:1], "little", signed=True) == obj.MODE_PROFILED_VELOCITY:
                 axis.heartbeat_watch = self.clock.now()
+                axis.late_at_heartbeat = self.host_late
                 return
             self.count("wake_full_setup")
         for write in setup_plan(axis.node_id, self.params):
             await self._sdo_write(axis, write)
         axis.heartbeat_watch = self.clock.now()
+        axis.late_at_heartbeat = self.host_late
         raw = await self._sdo_read(axis, obj.MODES_DISPLAY, "modes of operation display")
         mode = int.from_bytes(raw[:1], "little", signed=True)
         if mode != obj.MODE_PROFILED_VELOCITY:
@@ -475,6 +487,7 @@ class Cia402Drive(Drive):
         self.transport.send(COB_HEARTBEAT + self.params.host_node, heartbeat(STATE_OPERATIONAL))
 
     def _stop_cycle(self) -> None:
+        self._supervised_at = None
         if self._cycle_timer is not None:
             self._cycle_timer.cancel()
             self._cycle_timer = None
@@ -488,14 +501,20 @@ class Cia402Drive(Drive):
         if self.state is DriveState.LOST:
             return
         p = self.params
+        if self._supervised_at is not None:
+            # a cycle that came late: the host did not run (nor send a SYNC) meanwhile
+            self.host_late += max(0.0, now - self._supervised_at - p.cycle)
+        self._supervised_at = now
+        late = self.host_late
         for axis in self.axes:
             if axis.heartbeat_watch is not None:
-                silent = now - max(axis.last_heartbeat, axis.heartbeat_watch)
+                silent = now - max(axis.last_heartbeat, axis.heartbeat_watch) \
+                    - (late - axis.late_at_heartbeat)
                 if silent > p.heartbeat_timeout:
                     self._lose(axis, "heartbeat", f"no heartbeat for {silent:.3f} s")
                     return
             if axis.tpdo_watch is not None:
-                silent = now - max(axis.last_tpdo, axis.tpdo_watch)
+                silent = now - max(axis.last_tpdo, axis.tpdo_watch) - (late - axis.late_at_tpdo)
                 if silent > p.tpdo_timeout_cycles * p.cycle:
                     self._lose(axis, "tpdo", f"no TPDO for {silent:.3f} s")
                     return
@@ -507,6 +526,7 @@ class Cia402Drive(Drive):
         axis.statusword, axis.velocity = PDO1.unpack(data)
         axis.sample = self._sync_count
         axis.last_tpdo = t
+        axis.late_at_tpdo = self.host_late
         left, right = self.axes
         if left.sample == right.sample == self._sync_count and self._delivered != self._sync_count:
             self._delivered = self._sync_count
@@ -525,6 +545,7 @@ class Cia402Drive(Drive):
             return
         state = data[0] & 0x7F
         axis.last_heartbeat = t
+        axis.late_at_heartbeat = self.host_late
         axis.nmt_state = state
         if self._operational and state != STATE_OPERATIONAL:
             what = "rebooted (boot-up)" if state == STATE_BOOTUP else (
