@@ -56,6 +56,7 @@ from numba import njit
 from labbot_core.config import Config, load_config
 from labbot_core.geometry import Pose2D, wrap_angle
 from labbot_core.hw.lms200 import telegram as tg
+from labbot_core.hw.lms200.crc import warm_up as crc_warm_up
 from labbot_core.hw.lms200.telegram import Cmd, Decoder, DeviceConfig, Mode, StatusBlock, Units
 from labbot_core.hw.lms200.timing import (
     MIRROR_HZ,
@@ -118,6 +119,20 @@ def _quantise(ranges: np.ndarray, flags: np.ndarray, noise: np.ndarray, scale: f
             q |= reflector_bits
         out[i] = q
     return out
+
+
+_warm = False
+
+
+def _warm_up() -> None:
+    """Compile (or load from the cache) :func:`_quantise` and the CRC now."""
+    global _warm
+    if _warm:
+        return
+    _quantise(np.array([1.0, np.nan]), np.array([False, True]), np.zeros(2), 0.0, 1000.0,
+              0x1FFF, 3)
+    crc_warm_up()
+    _warm = True
 
 
 class _Coding(NamedTuple):
@@ -196,6 +211,7 @@ class Lms200Emulator:
         self._scans_built = 0
         self._coding_of: tuple[DeviceConfig, _Coding] | None = None
         self._geometry()
+        _warm_up()      # compiled before the clock runs, not on the first scan
         # attachments
         self._direct: DirectTransport | None = None
         self._master: int | None = None

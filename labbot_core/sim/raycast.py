@@ -396,6 +396,9 @@ def _static_people(near: np.ndarray, post: np.ndarray, x: float, y: float, phi: 
 
 # -- the scene ----------------------------------------------------------------------------
 
+_warm = False
+
+
 class LaserScene:
     """The lab map as the laser scanners see it; :meth:`cast` gives one scan's ranges.
 
@@ -420,6 +423,26 @@ class LaserScene:
         self._static_cache: OrderedDict[tuple[object, ...],
                                         tuple[np.ndarray, np.ndarray]] = OrderedDict()
         self._bearing_cache: dict[bytes, _Bearings] = {}
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Compile (or load from the cache) every casting path now, before the clock
+        runs: a scanner first sweeps while it moves on the platform's first move, and
+        compiling then stopped the real-time loop for two seconds (the drives faulted)."""
+        global _warm
+        if _warm:
+            return
+        bearings = np.linspace(-math.pi / 2, math.pi / 2, 5)
+        person = [(0.5, 0.0, 0.2)]
+        for circles in ((), person):
+            self.cast(0.0, 0.0, 0.0, bearings, circles)
+            self.cast(np.zeros(5), np.zeros(5), np.zeros(5), bearings, circles)
+            knots = np.array([[0.0, 0.01, 0.02], [0.0, 0.0, 0.0], [0.0, 0.001, 0.002]])
+            weights = np.zeros((3, 5))
+            weights[0] = 1.0
+            self.cast_sweep(knots, weights, bearings, circles)
+        self._static_cache.clear()
+        _warm = True
 
     @property
     def n_segments(self) -> int:

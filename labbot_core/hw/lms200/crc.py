@@ -42,6 +42,20 @@ def _crc16_loop(data: np.ndarray) -> int:
     return crc
 
 
+_warm = False
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) the loop now, not on the first live telegram
+    (a telegram's bytes are read-only, a bytearray's not: one compilation each)."""
+    global _warm
+    if _warm:
+        return
+    crc16(b"\x02\x80")
+    crc16(bytearray(b"\x02\x80"))
+    _warm = True
+
+
 def crc16(data: bytes | bytearray | memoryview) -> int:
     """The SICK CRC-16 of ``data`` (fast: the same recurrence, compiled)."""
     if not len(data):

@@ -60,6 +60,7 @@ from labbot_core.events import EventBus
 from labbot_core.geometry import Pose2D
 from labbot_core.hw.laser import LaserScanner, Scan
 from labbot_core.hw.lms200 import telegram as tg
+from labbot_core.hw.lms200.crc import warm_up as crc_warm_up
 from labbot_core.hw.lms200.errors import LaserError, LaserRefused, LaserTimeout
 from labbot_core.hw.lms200.telegram import (
     Ack,
@@ -160,6 +161,7 @@ class Lms200(LaserScanner):
                  measuring_mode: int = 0x01, request_timeout: float = 0.5,
                  retries: int = 1) -> None:
         super().__init__(name, clock, mount, events)
+        crc_warm_up()   # compiled before the clock runs, not on the first telegram
         if resolution_deg not in RESOLUTIONS:
             raise ValueError(f"{name}: resolution must be 1 or 0.5 degrees, got {resolution_deg}")
         for what, b in (("baud", baud), ("power_on_baud", power_on_baud)):
