@@ -61,6 +61,7 @@ from labbot_core.store import (
     scripts_hash,
 )
 from labbot_core.timing import Future, Scheduler, Task
+from labbot_core.timing.heap import freeze_heap, thaw_heap
 
 __all__ = ["FunctionRefused", "RequestReused", "Robot", "RobotBusy", "UnknownJob"]
 
@@ -154,6 +155,7 @@ class Robot:
         self._stop_driving: threading.Event | None = None
         self._halted: BaseException | None = None
         self.started = False
+        self._frozen = False
         self._recover()
 
     # -- threads --------------------------------------------------------------
@@ -182,6 +184,8 @@ class Robot:
     def start(self, timeout: float = 60.0) -> None:
         """Bring the platform up; in real time, start the scheduler's thread first."""
         if self.clock.realtime and self._thread is None:
+            self._frozen = True      # no full-heap collection in the middle of a move
+            freeze_heap()
             self._thread = self.clock.start_thread("labbot-robot")
             fut: concurrent.futures.Future[None] = concurrent.futures.Future()
 
@@ -246,7 +250,11 @@ class Robot:
             self._thread.join(5.0)
             self._thread = None
         self.platform.close()
+        self.parts.vision.camera.close()
         self.store.close()
+        if self._frozen:
+            self._frozen = False
+            thaw_heap()
         if getattr(self, "_tmp", None) is not None:
             self._tmp.cleanup()
 

@@ -2,7 +2,11 @@
 
 :meth:`Camera.capture` returns one 8-bit BGR picture of ``width`` x
 ``height`` (768 x 576, a PAL frame); a frame of another shape is refused, so
-the vision's calibration always applies. Implementations: :class:`OpenCVCamera`
+the vision's calibration always applies. :meth:`Camera.grab` is the same
+picture as a future: on a real-time clock the frame is taken on a worker
+thread (a framegrabber waits up to a frame period for the next frame; the
+simulated camera renders for 40 ms and more), so the drives' cycle and every
+other timer go on meanwhile. Implementations: :class:`OpenCVCamera`
 (any OpenCV capture source: a framegrabber or V4L2 device, a video file, an
 image sequence such as ``frames/%03d.png``) and the simulated camera
 (:class:`labbot_core.sim.camera.SimCamera`), picked by ``[camera] impl``.
@@ -16,6 +20,8 @@ simulated wrist camera; a real camera needs its own.
 from __future__ import annotations
 
 from abc import abstractmethod
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import cv2
@@ -25,7 +31,7 @@ from labbot_core.config.schema import Key, register
 from labbot_core.errors import LabBotError
 from labbot_core.events import EventBus
 from labbot_core.hw.base import Seam
-from labbot_core.timing import Clock
+from labbot_core.timing import Clock, Future
 
 __all__ = ["CAMERA", "Camera", "CameraError", "OpenCVCamera", "make_camera"]
 
@@ -63,10 +69,55 @@ class Camera(Seam[np.ndarray]):
         super().__init__(name, clock, events)
         self.width = width
         self.height = height
+        self._worker: ThreadPoolExecutor | None = None
 
     def capture(self) -> np.ndarray:
         """One BGR picture (uint8, ``height`` x ``width`` x 3); :class:`CameraError` if none."""
-        frame = self._capture()
+        return self._accept(self._capture())
+
+    def grab(self) -> Future[np.ndarray]:
+        """:meth:`capture` without blocking the clock's thread in real time.
+
+        The future resolves on the clock's thread with the frame, or with
+        :class:`CameraError`. On an accelerated clock the frame is taken at once
+        (simulated time does not pass while it is made).
+        """
+        return self._grab(self._capture)
+
+    def _grab(self, take: Callable[[], np.ndarray]) -> Future[np.ndarray]:
+        fut: Future[np.ndarray] = Future(self.clock)
+        if not self.clock.realtime:
+            try:
+                fut.set_result(self._accept(take()))
+            except CameraError as exc:
+                fut.set_exception(exc)
+            return fut
+        if self._worker is None:
+            self._worker = ThreadPoolExecutor(1, thread_name_prefix=f"labbot-camera-{self.name}")
+
+        def finish(frame: Any, exc: BaseException | None) -> None:
+            if exc is None:
+                try:
+                    frame = self._accept(frame)
+                except CameraError as err:
+                    exc = err
+            if exc is not None:
+                fut.set_exception_if_pending(exc)
+            else:
+                fut.set_result_if_pending(frame)
+
+        def work() -> None:
+            try:
+                frame = take()
+            except Exception as exc:  # handed to the clock's thread, and so to the caller
+                self.clock.call_soon(finish, None, exc)
+            else:
+                self.clock.call_soon(finish, frame, None)
+
+        self._worker.submit(work)
+        return fut
+
+    def _accept(self, frame: Any) -> np.ndarray:
         if (not isinstance(frame, np.ndarray) or frame.dtype != np.uint8
                 or frame.shape != (self.height, self.width, 3)):
             self.count("bad_frames")
@@ -86,7 +137,10 @@ class Camera(Seam[np.ndarray]):
         """Acquire the device (implementations that need it)."""
 
     def close(self) -> None:
-        """Release the device."""
+        """Release the device (and the worker thread of :meth:`grab`)."""
+        if self._worker is not None:
+            self._worker.shutdown(wait=True)
+            self._worker = None
 
     def __enter__(self) -> Camera:
         self.open()
@@ -121,6 +175,7 @@ class OpenCVCamera(Camera):
         self._cap = cap
 
     def close(self) -> None:
+        super().close()
         if self._cap is not None:
             self._cap.release()
             self._cap = None

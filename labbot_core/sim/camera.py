@@ -31,6 +31,7 @@ textured grey with dark details; outside it the lab bench is a darker grey.
 from __future__ import annotations
 
 import math
+import threading
 import zlib
 from collections import OrderedDict
 from dataclasses import dataclass, field, replace
@@ -42,7 +43,7 @@ import numpy as np
 
 from labbot_core.events import EventBus
 from labbot_core.hw.camera import Camera
-from labbot_core.timing import Clock
+from labbot_core.timing import Clock, Future
 
 __all__ = [
     "DEVICES",
@@ -366,19 +367,22 @@ class Renderer:
         # blur of the texture: optics, plus the box of one pixel (variance 1/12)
         self.blur_texels = math.sqrt(p.blur_px ** 2 + 1.0 / 12.0) * mm_per_px / _TEXEL
         self._textures: OrderedDict[Target, np.ndarray] = OrderedDict()
+        self._lock = threading.Lock()
         self._chroma_kernel = (_gauss_kernel_1d(p.chroma_blur_px) if p.chroma_blur_px > 0
                                else None)
 
     def texture(self, target: Target) -> np.ndarray:
-        tex = self._textures.get(target)
-        if tex is None:
-            tex = _draw_texture(target, self.blur_texels)
-            self._textures[target] = tex
-            while len(self._textures) > 9:
-                self._textures.popitem(last=False)
-        else:
-            self._textures.move_to_end(target)
-        return tex
+        # renderers are shared and cameras render on worker threads in real time
+        with self._lock:
+            tex = self._textures.get(target)
+            if tex is None:
+                tex = _draw_texture(target, self.blur_texels)
+                self._textures[target] = tex
+                while len(self._textures) > 9:
+                    self._textures.popitem(last=False)
+            else:
+                self._textures.move_to_end(target)
+            return tex
 
     def reflectance(self, target: Target | None, d: Displacement) -> np.ndarray:
         """Reflectance (BGR, float32) every pixel sees, before light and noise."""
@@ -487,7 +491,21 @@ class SimCamera(Camera):
         finally:
             self.scene = saved
 
+    def grab(self, displacement: Displacement | tuple[float, float, float] | None = None
+             ) -> Future[np.ndarray]:
+        """:meth:`capture` as a future, rendered off the clock's thread in real time.
+
+        The scene is taken now; the world may move on while the picture renders.
+        """
+        scene = self.scene if displacement is None else replace(
+            self.scene, displacement=Displacement(*map(float, displacement)))
+        black = self.black
+        return self._grab(lambda: self._render(scene, black))
+
     def _capture(self) -> np.ndarray:
-        if self.black:  # a fault: the lens covered, the sensor dead
+        return self._render(self.scene, self.black)
+
+    def _render(self, scene: Scene, black: bool) -> np.ndarray:
+        if black:  # a fault: the lens covered, the sensor dead
             return np.zeros((self.height, self.width, 3), np.uint8)
-        return self.renderer.render(self.scene, self.rng)
+        return self.renderer.render(scene, self.rng)

@@ -64,9 +64,9 @@ class CameraVision:
         await self.clock.sleep(self.frame_time)
         if docked is None or docked not in self.vision.models:
             self.camera.set_scene(device=None)
-            return self.camera.capture()
+            return await self.camera.grab()
         self.camera.set_scene(device=docked)
-        return self.camera.capture(displacement=self.true_displacement(docked))
+        return await self.camera.grab(displacement=self.true_displacement(docked))
 
     @staticmethod
     def _correction(dx_mm: float, dy_mm: float, rot_deg: float) -> Transform:

@@ -44,6 +44,8 @@ class Clock(ABC):
 
     #: UNIX time of the clock's origin
     epoch: float = 0.0
+    #: time is the wall clock: work that blocks the clock's thread holds every timer up
+    realtime: bool = False
 
     @abstractmethod
     def now(self) -> float:
