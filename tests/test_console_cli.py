@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import select
 import signal
@@ -44,6 +45,32 @@ def _read_until(fd: int, want: bytes, timeout: float) -> bytes:
     return buf
 
 
+def _wait_draining(proc: subprocess.Popen[bytes], fd: int, timeout: float) -> int:
+    """Wait for the exit while reading the terminal: a full pty blocks the console's
+    writes (its last frames, the terminal's restore), and then its exit. At the
+    timeout the console is made to print every thread's stack (faulthandler)."""
+    buf = b""
+    deadline = time.monotonic() + timeout
+    while proc.poll() is None:
+        if time.monotonic() > deadline:
+            proc.send_signal(signal.SIGABRT)
+            end = time.monotonic() + 5
+            while time.monotonic() < end:
+                ready, _, _ = select.select([fd], [], [], 0.2)
+                if ready:
+                    try:
+                        buf += os.read(fd, 65536)
+                    except OSError:
+                        break
+            raise AssertionError(f"the console did not quit in {timeout:g} s; its last "
+                                 f"output: {buf[-6000:].decode(errors='replace')}")
+        ready, _, _ = select.select([fd], [], [], 0.2)
+        if ready:
+            with contextlib.suppress(OSError):
+                buf += os.read(fd, 65536)
+    return proc.wait()
+
+
 def test_labbot_console_sim_runs_in_a_terminal_and_quits_on_q():
     """The real thing: a real-time robot in the process, the console on a pty."""
     import pty
@@ -55,7 +82,8 @@ def test_labbot_console_sim_runs_in_a_terminal_and_quits_on_q():
     import struct
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 30, 100, 0, 0))
     env = dict(os.environ, TERM="xterm-256color", COLUMNS="100", LINES="30")
-    proc = subprocess.Popen([sys.executable, "-m", "labconsole", "console", "--sim"],
+    proc = subprocess.Popen([sys.executable, "-X", "faulthandler", "-m", "labconsole",
+                             "console", "--sim"],
                             stdin=slave, stdout=slave, stderr=slave, cwd=ROOT, env=env,
                             start_new_session=True)
     os.close(slave)
@@ -63,7 +91,7 @@ def test_labbot_console_sim_runs_in_a_terminal_and_quits_on_q():
         out = _read_until(master, b"UnparkCharger", 90)   # the functions table, read
         assert b"MAP" in out and b"ATTRIBUTES" in out
         os.write(master, b"q")
-        assert proc.wait(timeout=60) == 0
+        assert _wait_draining(proc, master, 60) == 0
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
