@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import select
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
+from typing import IO
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -31,17 +34,29 @@ def _port_from(proc: subprocess.Popen[bytes], timeout: float) -> int:
     raise AssertionError(f"the daemon printed no port in {timeout:g} s: {seen[-2000:]!r}")
 
 
+def _drain(stream: IO[bytes], into: list[bytes]) -> None:
+    with contextlib.suppress(OSError, ValueError):   # closed at the end
+        for line in iter(stream.readline, b""):
+            into.append(line)
+
+
 def test_the_console_on_a_daemon_runs_a_function(tmp_path):
     from labbot_core.server import RemoteClient, TokenFile
     from labconsole.app import ConsoleApp
     from tests.test_console_support import loaded, press, run_async, screen, wait_for
 
     env = dict(os.environ, XDG_STATE_HOME=str(tmp_path))
+    reader: threading.Thread | None = None
     proc = subprocess.Popen([sys.executable, "-m", "labconsole", "serve", "--sim", "--port",
                              "0"], cwd=ROOT, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT)
     try:
         port = _port_from(proc, 90)
+        # read the daemon's log from here on, so that a full pipe never blocks it
+        tail: list[bytes] = []
+        assert proc.stdout is not None
+        reader = threading.Thread(target=_drain, args=(proc.stdout, tail), daemon=True)
+        reader.start()
         token = TokenFile.load(tmp_path / "labbot" / "tokens").get("operator").token
         client = RemoteClient("127.0.0.1", port, token, who="operator")
 
@@ -53,9 +68,10 @@ def test_the_console_on_a_daemon_runs_a_function(tmp_path):
                 await wait_for(pilot, lambda: "UnparkCharger" in screen(app), "the table")
                 assert app.w_functions.selected() == "UnparkCharger"
                 await press(pilot, "enter")
-                await wait_for(pilot, lambda: app.state.job
-                               and app.state.job.get("state") == "done", "the job done",
-                               timeout=120)
+                await wait_for(pilot, lambda: app.state.job and app.state.job.get("state")
+                               not in ("queued", "running"), "the job to end", timeout=120)
+                assert app.state.job["state"] == "done", \
+                    (app.state.job, b"".join(tail[-40:]).decode(errors="replace"))
                 assert client.attributes()["holding"] == "false"
                 assert any(e.tag == "JOB" for e in app.state.log)
 
@@ -71,4 +87,6 @@ def test_the_console_on_a_daemon_runs_a_function(tmp_path):
             proc.kill()
             proc.wait()
         if proc.stdout is not None:
+            if reader is not None:
+                reader.join(5)
             proc.stdout.close()
