@@ -251,6 +251,7 @@ class Robot:
             self._thread = None
         self.platform.close()
         self.parts.vision.camera.close()
+        self.parts.arm.close()
         self.store.close()
         if self._frozen:
             self._frozen = False

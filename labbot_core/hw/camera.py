@@ -21,7 +21,6 @@ from __future__ import annotations
 
 from abc import abstractmethod
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import cv2
@@ -32,6 +31,7 @@ from labbot_core.errors import LabBotError
 from labbot_core.events import EventBus
 from labbot_core.hw.base import Seam
 from labbot_core.timing import Clock, Future
+from labbot_core.timing.offload import Offload
 
 __all__ = ["CAMERA", "Camera", "CameraError", "OpenCVCamera", "make_camera"]
 
@@ -69,7 +69,7 @@ class Camera(Seam[np.ndarray]):
         super().__init__(name, clock, events)
         self.width = width
         self.height = height
-        self._worker: ThreadPoolExecutor | None = None
+        self._offload = Offload(clock, f"camera-{name}")
 
     def capture(self) -> np.ndarray:
         """One BGR picture (uint8, ``height`` x ``width`` x 3); :class:`CameraError` if none."""
@@ -86,35 +86,18 @@ class Camera(Seam[np.ndarray]):
 
     def _grab(self, take: Callable[[], np.ndarray]) -> Future[np.ndarray]:
         fut: Future[np.ndarray] = Future(self.clock)
-        if not self.clock.realtime:
-            try:
-                fut.set_result(self._accept(take()))
-            except CameraError as exc:
-                fut.set_exception(exc)
-            return fut
-        if self._worker is None:
-            self._worker = ThreadPoolExecutor(1, thread_name_prefix=f"labbot-camera-{self.name}")
 
-        def finish(frame: Any, exc: BaseException | None) -> None:
-            if exc is None:
-                try:
-                    frame = self._accept(frame)
-                except CameraError as err:
-                    exc = err
-            if exc is not None:
+        def accept(raw: Future[np.ndarray]) -> None:
+            try:
+                fut.set_result_if_pending(self._accept(raw.result()))
+            except Exception as exc:  # CameraError, or what the device raised: the caller's
                 fut.set_exception_if_pending(exc)
-            else:
-                fut.set_result_if_pending(frame)
 
-        def work() -> None:
-            try:
-                frame = take()
-            except Exception as exc:  # handed to the clock's thread, and so to the caller
-                self.clock.call_soon(finish, None, exc)
-            else:
-                self.clock.call_soon(finish, frame, None)
-
-        self._worker.submit(work)
+        raw = self._offload.run(take)
+        if raw.done():          # accelerated: at once
+            accept(raw)
+        else:
+            raw.add_done_callback(accept)
         return fut
 
     def _accept(self, frame: Any) -> np.ndarray:
@@ -138,9 +121,7 @@ class Camera(Seam[np.ndarray]):
 
     def close(self) -> None:
         """Release the device (and the worker thread of :meth:`grab`)."""
-        if self._worker is not None:
-            self._worker.shutdown(wait=True)
-            self._worker = None
+        self._offload.close()
 
     def __enter__(self) -> Camera:
         self.open()

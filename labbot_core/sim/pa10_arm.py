@@ -51,6 +51,7 @@ from labbot_core.hw.arm import (
     Transform,
 )
 from labbot_core.timing import Clock, Future, TimerHandle
+from labbot_core.timing.offload import Offload
 
 __all__ = ["MarginRecord", "SimPa10Arm", "SimPa10Params"]
 
@@ -98,7 +99,8 @@ class _Plan:
 
 
 class _Motion:
-    def __init__(self, future: Future[MoveEnd], plan: _Plan, guard: Guard | None) -> None:
+    def __init__(self, future: Future[MoveEnd], plan: _Plan | None,
+                 guard: Guard | None) -> None:
         self.future = future
         self.plan = plan
         self.k = 0
@@ -128,6 +130,7 @@ class SimPa10Arm(Arm):
         self._motion: _Motion | None = None
         self._goals: dict[tuple[Transform, bytes], Solution] = {}
         self._pending: _Plan | None = None
+        self._offload = Offload(clock, f"arm-{name}")
         #: (clock time, pose) at every servo cycle of every motion
         self.trace: BoundedLog[tuple[float, Transform]] = BoundedLog(20_000)
         #: (clock time, joints) at every servo cycle of every motion
@@ -289,11 +292,8 @@ class SimPa10Arm(Arm):
         sphere = self._sphere_problem(target)
         if sphere is not None:
             raise OutOfReach(f"move: {sphere}")
-        self._pending = self._line_plan(target, speed)
-        try:
-            return super().move(target, speed, guard)
-        finally:
-            self._pending = None
+        return self._planned(lambda: self._line_plan(target, speed),
+                             lambda: super(SimPa10Arm, self).move(target, speed, guard))
 
     def circle(self, centre: Transform, sweep: Transform, speed: float = 1.0) -> Future[MoveEnd]:
         self._ready("circle", None)
@@ -301,11 +301,58 @@ class SimPa10Arm(Arm):
         sphere = self._sphere_problem(end)
         if sphere is not None:
             raise OutOfReach(f"circle: {sphere}")
-        self._pending = self._circle_plan(centre, sweep, speed)
-        try:
-            return super().circle(centre, sweep, speed)
-        finally:
-            self._pending = None
+        return self._planned(lambda: self._circle_plan(centre, sweep, speed),
+                             lambda: super(SimPa10Arm, self).circle(centre, sweep, speed))
+
+    def _planned(self, plan: Callable[[], _Plan],
+                 go: Callable[[], Future[MoveEnd]]) -> Future[MoveEnd]:
+        """Work the cartesian path out, then start it (``go`` finds it in ``_pending``).
+
+        Accelerated: at once, and a path out of reach raises here. In real time
+        the path is worked out on a worker thread (a long straight move takes
+        50 ms of inverse kinematics, the drives' cycle is 10 ms), the arm counts
+        as moving meanwhile (a halt ends it "halted"), and a path out of reach
+        fails the future.
+        """
+        if not self.clock.realtime:
+            self._pending = plan()
+            try:
+                return go()
+            finally:
+                self._pending = None
+        out: Future[MoveEnd] = Future(self.clock)
+        planning = _Motion(out, None, None)
+        self._motion = planning       # the arm is busy, and a halt finds it
+        self.moving = True
+
+        def planned(f: Future[_Plan]) -> None:
+            if self._motion is not planning:
+                return                # halted while the path was worked out
+            self._ended(planning)
+            try:
+                self._pending = f.result()
+                inner = go()
+            except Exception as exc:  # out of reach, or refused: the caller's
+                out.set_exception_if_pending(exc)
+                return
+            finally:
+                self._pending = None
+
+            def relay(g: Future[MoveEnd]) -> None:
+                exc = g.exception()
+                if exc is not None:
+                    out.set_exception_if_pending(exc)
+                else:
+                    out.set_result_if_pending(g.result())
+
+            inner.add_done_callback(relay)
+
+        self._offload.run(plan).add_done_callback(planned)
+        return out
+
+    def close(self) -> None:
+        """Stop the planning thread (real time)."""
+        self._offload.close()
 
     def _move(self, target: Transform, speed: float, guard: Guard | None) -> Future[MoveEnd]:
         plan = self._pending if self._pending is not None else self._line_plan(target, speed)
