@@ -14,6 +14,7 @@ emulated device, written out by hand from LMS200.md and CiA 301.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -398,3 +399,40 @@ def test_a_drive_that_lost_its_configuration_gets_the_whole_setup(can_rig):
     r.sched.run_until_complete(r.drive.wake(), timeout=5.0)
     assert r.drive.state is DriveState.ENABLED
     assert r.drive.counters["wake_full_setup"] == 1
+
+
+def _on_loop(robot: Robot, make, timeout: float = 60.0):
+    """Run the coroutine ``make()`` as a task on a real-time robot's loop; its result."""
+    task = robot._call(lambda: robot.clock.spawn(make()))
+    end = time.monotonic() + timeout
+    while not task.done():
+        assert time.monotonic() < end, "still running"
+        time.sleep(0.02)
+    return task.result()
+
+
+def test_sleep_and_wake_in_real_time_on_the_threaded_transports(tmp_path):
+    # the same calls as above, on canopen over python-can's virtual bus and the lasers
+    # on their ptys, each protocol thread and deadline running on the wall clock
+    robot = Robot(load_config(sim=True), realtime=True, store_path=tmp_path / "labbot.db")
+    alarms: list[Event] = []
+    robot.events.subscribe(alarms.append, kinds=list(ALARMS))
+    try:
+        robot.start()
+        platform = robot.platform
+        _on_loop(robot, platform.sleep)
+        assert platform.asleep and platform.drive.asleep and robot.platform.gyro.asleep
+        time.sleep(1.0)       # asleep: no heartbeat is expected, none may be missed
+        _on_loop(robot, platform.wake, timeout=120.0)
+        assert not platform.asleep
+        assert platform.drive.state is DriveState.ENABLED
+        assert platform.localizer.status is LocalizationStatus.OK
+        job = robot.call("UnparkCharger")
+        end = time.monotonic() + 120
+        while job.state in (JobState.QUEUED, JobState.RUNNING):
+            assert time.monotonic() < end, "UnparkCharger still running"
+            time.sleep(0.05)
+        assert job.state is JobState.DONE, job.error
+    finally:
+        robot.close()
+    assert alarms == []
