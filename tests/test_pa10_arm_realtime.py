@@ -30,30 +30,32 @@ def test_a_long_line_ends_where_the_accelerated_one_does_and_the_loop_runs_on():
     ref_sched = Scheduler()
     ref = arm_on(ref_sched)
     end_ref = ref_sched.run_until_complete(ref.move(FAR, 0.3), timeout=3600)
-    gaps: list[float] = []
-    last = [time.perf_counter()]
-
-    def beat() -> None:
-        now = time.perf_counter()
-        gaps.append(now - last[0])
-        last[0] = now
-
-    timer = sched.call_every(0.002 * sched.speed, beat)   # every 2 ms of wall time
+    beats: list[float] = []
+    timer = sched.call_every(0.002 * sched.speed, lambda: beats.append(time.perf_counter()))
+    first_tick: list[float] = []
+    arm.add_listener(lambda _s: first_tick or first_tick.append(time.perf_counter()))
     try:
+        sched.run_for(0.1 * sched.speed)
         t = time.perf_counter()
-        fut = arm.move(FAR, 0.3)        # slow: about 120 ms of inverse kinematics
-        planning = time.perf_counter() - t
+        fut = arm.move(FAR, 0.3)        # slow: about 110 ms of inverse kinematics
+        returned = time.perf_counter() - t
         assert arm.moving and not fut.done()     # busy while the path is worked out
         end = sched.run_until_complete(fut, timeout=600)
     finally:
         timer.cancel()
         arm.close()
-    assert planning < 0.01                         # the call itself returns at once
+    assert returned < 0.01                         # the call itself returns at once
     assert end.reason == end_ref.reason
     np.testing.assert_allclose(arm.joints(), ref.joints(), atol=1e-12)
     assert len(arm.trace) == len(ref.trace)
-    # the loop kept its timers going: no gap near the path's working out
-    assert max(gaps[1:]) < 0.06, max(gaps[1:])
+    # while the path was worked out (call to first servo cycle) the loop's 2 ms timer
+    # went on: its longest gap is well under the planning's time (inline, it would
+    # have been all of it)
+    planning = first_tick[0] - t
+    during = [b for b in beats if t <= b <= first_tick[0]]
+    gaps = np.diff([t, *during, first_tick[0]])
+    assert planning > 0.02, planning
+    assert gaps.max() < 0.5 * planning, (gaps.max(), planning)
 
 
 def test_a_halt_while_the_path_is_worked_out_ends_the_move_halted_and_nothing_moves():
