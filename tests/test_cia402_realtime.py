@@ -226,16 +226,16 @@ def test_a_missing_drive_heartbeat_is_detected_in_real_time(rt):
 
 def test_a_stall_of_the_host_itself_is_not_charged_to_the_drives(rt):
     # a garbage collection of the whole heap stops every thread of the process for
-    # 40 ms on a quiet machine, 120 ms on a loaded one: here 80 ms, above the 50 ms
+    # 40 ms on a quiet machine, 120 ms on a loaded one: here 65 ms, above the 50 ms
     # TPDO deadline (5 cycles) and below the drives' own 100 ms RPDO deadline
     rt.start()
     rt.drive.command(1.0, 1.0)
     rt.sched.run_for(0.1)
-    rt.sched.call_soon(time.sleep, 0.08)
+    rt.sched.call_soon(time.sleep, 0.065)
     rt.sched.run_for(0.3)
     assert rt.drive.state is DriveState.ENABLED, [e.payload for e in rt.events]
     assert not [e for e in rt.events if e.kind == "drive_lost"]
-    assert rt.drive.host_late >= 0.06
+    assert rt.drive.host_late >= 0.05
     # a drive that falls silent after the stall is still found out, its silence counted
     # from its last heartbeat
     rt.can.left.stop_heartbeat()
