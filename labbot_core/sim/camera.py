@@ -482,14 +482,7 @@ class SimCamera(Camera):
     def capture(self, displacement: Displacement | tuple[float, float, float] | None = None
                 ) -> np.ndarray:
         """A picture of the scene; ``displacement`` (mm, mm, deg) overrides the scene's."""
-        if displacement is None:
-            return super().capture()
-        saved = self.scene
-        self.scene = replace(saved, displacement=Displacement(*map(float, displacement)))
-        try:
-            return super().capture()
-        finally:
-            self.scene = saved
+        return self._accept(self._render(self._scene_at(displacement), self.black))
 
     def grab(self, displacement: Displacement | tuple[float, float, float] | None = None
              ) -> Future[np.ndarray]:
@@ -497,10 +490,15 @@ class SimCamera(Camera):
 
         The scene is taken now; the world may move on while the picture renders.
         """
-        scene = self.scene if displacement is None else replace(
-            self.scene, displacement=Displacement(*map(float, displacement)))
-        black = self.black
+        scene, black = self._scene_at(displacement), self.black
         return self._grab(lambda: self._render(scene, black))
+
+    def _scene_at(self, displacement: Displacement | tuple[float, float, float] | None
+                  ) -> Scene:
+        """The scene, with ``displacement`` (mm, mm, deg) instead of its own if given."""
+        if displacement is None:
+            return self.scene
+        return replace(self.scene, displacement=Displacement(*map(float, displacement)))
 
     def _capture(self) -> np.ndarray:
         return self._render(self.scene, self.black)

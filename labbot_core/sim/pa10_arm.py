@@ -337,15 +337,7 @@ class SimPa10Arm(Arm):
                 return
             finally:
                 self._pending = None
-
-            def relay(g: Future[MoveEnd]) -> None:
-                exc = g.exception()
-                if exc is not None:
-                    out.set_exception_if_pending(exc)
-                else:
-                    out.set_result_if_pending(g.result())
-
-            inner.add_done_callback(relay)
+            inner.add_done_callback(out.adopt)
 
         self._offload.run(plan).add_done_callback(planned)
         return out

@@ -111,14 +111,7 @@ class Scheduler(Clock):
 
         def relay(f: Future[T]) -> None:
             handle.cancel()
-            if out.done():
-                return
-            if f.cancelled():
-                out.cancel()
-            elif f.exception() is not None:
-                out.set_exception(f.exception())  # type: ignore[arg-type]
-            else:
-                out.set_result(f.result())
+            out.adopt(f)
 
         fut.add_done_callback(relay)
         return out

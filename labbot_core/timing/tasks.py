@@ -101,6 +101,18 @@ class Future(Generic[T]):
         self._finish(_CANCELLED)
         return True
 
+    def adopt(self, other: Future[T]) -> None:
+        """Take the outcome of the done future ``other`` (result, exception or
+        cancellation), unless this one is done already."""
+        if self.done():
+            return
+        if other.cancelled():
+            self.cancel()
+        elif other.exception() is not None:
+            self.set_exception(other.exception())  # type: ignore[arg-type]
+        else:
+            self.set_result(other.result())
+
     def __await__(self) -> Generator[Future[T], None, T]:
         if not self.done():
             yield self

@@ -116,7 +116,7 @@ class _Axis:
     nmt_state: int | None = None
     heartbeat_watch: float | None = None  # clock time heartbeat supervision began
     tpdo_watch: float | None = None
-    # the host's lateness (Cia402Drive._host_late) when each silence began
+    # the host's lateness (Cia402Drive.host_late) when each silence began
     late_at_heartbeat: float = 0.0
     late_at_tpdo: float = 0.0
     error_code: int = 0                  # latest EMCY
